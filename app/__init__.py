@@ -1,0 +1,1 @@
+"""UR5 Studio service: FastAPI REST API, run workers, viser scene and the dashboard."""

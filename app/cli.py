@@ -1,0 +1,55 @@
+"""The ``ur5`` command: ``ur5 serve`` starts the dashboard, API and 3D scene."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from .config import get_settings
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    if args.host is not None:
+        os.environ["UR5_HOST"] = args.host
+    if args.port is not None:
+        os.environ["UR5_PORT"] = str(args.port)
+    if args.scene_port is not None:
+        os.environ["UR5_SCENE_PORT"] = str(args.scene_port)
+    get_settings.cache_clear()
+    settings = get_settings()
+
+    from .main import create_app
+
+    app = create_app(settings)
+    shown = "127.0.0.1" if settings.host in ("0.0.0.0", "::") else settings.host
+    sys.stdout.write(
+        f"UR5 Studio\n  dashboard and API: http://{shown}:{settings.port}\n"
+        f"  API docs:          http://{shown}:{settings.port}/docs\n"
+        f"  3D scene:          http://{shown}:{settings.scene_port}\n"
+        "Press Ctrl-C to stop.\n"
+    )
+    sys.stdout.flush()
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level=settings.log_level)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``ur5`` console script."""
+    parser = argparse.ArgumentParser(prog="ur5", description="UR5 Studio")
+    sub = parser.add_subparsers(dest="command", required=True)
+    serve = sub.add_parser("serve", help="start the dashboard, REST API and 3D scene")
+    serve.add_argument("--host", default=None, help="bind address (UR5_HOST, 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=None, help="API port (UR5_PORT, 8000)")
+    serve.add_argument(
+        "--scene-port", type=int, default=None, help="3D scene port (UR5_SCENE_PORT, 8080)"
+    )
+    serve.set_defaults(func=_serve)
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

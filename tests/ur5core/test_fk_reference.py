@@ -1,0 +1,39 @@
+"""FK against Pinocchio's model of the official UR5 URDF (independent reference)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import ur5core
+
+RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])  # T_baselink_base: a turn by pi about z
+
+
+@pytest.fixture(scope="module")
+def urdf_model(urdf_path):
+    model = pin.buildModelFromUrdf(str(urdf_path))
+    return model, model.createData(), model.getFrameId("tool0")
+
+
+def test_fk_matches_official_urdf(robot, urdf_model, rng) -> None:
+    model, data, tool0 = urdf_model
+    qs = rng.uniform(-np.pi, np.pi, size=(200, 6))
+    ours = robot.fk(qs)
+    for q, T in zip(qs, ours, strict=True):
+        pin.framesForwardKinematics(model, data, q)
+        ref = data.oMf[tool0].homogeneous
+        np.testing.assert_allclose(RZ_PI @ T, ref, atol=1e-12)
+
+
+def test_frames_end_at_fk(robot, rng) -> None:
+    qs = rng.uniform(-np.pi, np.pi, size=(5, 3, 6))
+    np.testing.assert_allclose(robot.frames(qs)[..., 6, :, :], robot.fk(qs), atol=1e-14)
+
+
+def test_bad_q_raises_ur5error(robot) -> None:
+    with pytest.raises(ur5core.ShapeError, match=r"\(\.\.\., 6\)"):
+        robot.fk([0.0] * 5)
+    with pytest.raises(ur5core.NonFiniteError, match="finite"):
+        robot.fk([0, 0, np.nan, 0, 0, 0])

@@ -1,0 +1,85 @@
+"""ur5core: a correct, fast, scriptable model of the Universal Robots UR5.
+
+Kinematics (FK, all eight closed-form IK branches, Jacobian, singularities, trajectories),
+dynamics (Pinocchio model built from :class:`UR5Params`), the linear-in-parameters regressor,
+the thirteen controllers of the report and a stiff closed-loop simulator.
+
+>>> import ur5core
+>>> robot = ur5core.UR5()
+>>> robot.fk([0, 0, 0, 0, 0, 0]).shape
+(4, 4)
+
+ur5core imports numpy, scipy and pinocchio only; never fastapi, viser or pydantic.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from .errors import (
+    InvalidParameterError,
+    NonFiniteError,
+    ShapeError,
+    UnknownNameError,
+    UR5Error,
+)
+from .params import UR5Params
+from .robot import UR5
+
+__version__ = "0.1.0"
+
+# Heavier submodules load on first use, so `import ur5core` stays cheap. The simulator
+# lives in `simulation.py` so that the function `ur5core.simulate` is never shadowed by a
+# submodule of the same name.
+_LAZY_MODULES = {
+    "kinematics",
+    "ik",
+    "singularity",
+    "trajectory",
+    "dynamics",
+    "regressor",
+    "controllers",
+    "scenarios",
+    "metrics",
+    "simulation",
+}
+_LAZY_ATTRS = {
+    "simulate": ("ur5core.simulation", "simulate"),
+    "Run": ("ur5core.simulation", "Run"),
+    "RunStatus": ("ur5core.simulation", "RunStatus"),
+}
+
+__all__ = [
+    "UR5",
+    "InvalidParameterError",
+    "NonFiniteError",
+    "Run",
+    "RunStatus",
+    "ShapeError",
+    "UR5Error",
+    "UR5Params",
+    "UnknownNameError",
+    "controllers",
+    "dynamics",
+    "ik",
+    "kinematics",
+    "metrics",
+    "regressor",
+    "scenarios",
+    "simulate",
+    "simulation",
+    "singularity",
+    "trajectory",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY_ATTRS:
+        module, attr = _LAZY_ATTRS[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module 'ur5core' has no attribute {name!r}")

@@ -1,0 +1,66 @@
+"""Input checks shared by the public functions (public boundaries only)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidParameterError, NonFiniteError, ShapeError
+
+
+def as_array(
+    x: ArrayLike, name: str, tail: Sequence[int], *, finite: bool = True
+) -> NDArray[np.float64]:
+    """``x`` as a float64 array whose trailing axes are ``tail``; leading axes are a batch.
+
+    Raises:
+        ShapeError: the trailing axes are not ``tail``.
+        NonFiniteError: ``finite`` and some entry is NaN or inf.
+    """
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(
+            f"{name} must be a numeric array of shape (..., {', '.join(map(str, tail))}): {exc}"
+        ) from None
+    k = len(tail)
+    if a.ndim < k or tuple(a.shape[a.ndim - k :]) != tuple(tail):
+        want = "(..., " + ", ".join(map(str, tail)) + ")"
+        raise ShapeError(f"{name} must have shape {want}, got {a.shape}")
+    if finite and not np.all(np.isfinite(a)):
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        raise NonFiniteError(f"{name} must be finite, but {bad} entries are NaN or inf")
+    return a
+
+
+def as_joints(q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
+    """Joint-space array of shape (..., 6)."""
+    return as_array(q, name, (6,))
+
+
+def as_pose(T: ArrayLike, name: str = "T") -> NDArray[np.float64]:
+    """Homogeneous transform(s) of shape (..., 4, 4)."""
+    return as_array(T, name, (4, 4))
+
+
+def broadcast_joints(*arrays: NDArray[np.float64], names: Sequence[str]) -> list[NDArray]:
+    """Broadcast several (..., 6) arrays to one batch shape, naming them on failure."""
+    try:
+        return list(np.broadcast_arrays(*arrays))
+    except ValueError:
+        shapes = ", ".join(f"{n}{a.shape}" for n, a in zip(names, arrays, strict=True))
+        raise ShapeError(f"batch shapes do not broadcast: {shapes}") from None
+
+
+def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """A finite positive scalar."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise InvalidParameterError(f"{name} must be a finite {kind} number, got {value!r}")
+    return v
