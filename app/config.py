@@ -20,6 +20,11 @@ class Settings(BaseSettings):
         8080, ge=0, le=65535, description="3D scene (viser) port; 0 picks a free one."
     )
     scene_enabled: bool = Field(True, description="Start the viser scene with the app.")
+    scene_public_url: str | None = Field(
+        None,
+        description="Where browsers reach the scene (e.g. behind a proxy: /scene/). "
+        "Default: the host the browser used, on scene_port.",
+    )
     data_dir: Path = Field(Path("data"), description="Folder of the SQLite run store.")
     log_level: str = Field("info", description="Log level (debug, info, warning, error).")
 

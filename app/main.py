@@ -10,7 +10,7 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from .api import assets, health
+from .api import assets, health, scene
 from .config import Settings, get_settings
 
 log = logging.getLogger("ur5studio")
@@ -45,5 +45,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.include_router(health.router)
     app.include_router(assets.router)
+    app.include_router(scene.router)
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="static")
     return app
