@@ -1,0 +1,296 @@
+"""Rigid-body dynamics of the UR5: a Pinocchio model built from :class:`UR5Params` (section 3).
+
+The equation of motion (report section 3, plus optional joint friction)::
+
+    M(q) ddq + C(q, dq) dq + g(q) + tau_f(dq) = tau
+
+* ``M``: joint-space inertia (section 3.1), Pinocchio's CRBA, armature on the diagonal.
+* ``C``: the Christoffel-symbol Coriolis/centrifugal matrix (section 3.2), so that
+  ``dM/dt - 2 C`` is skew-symmetric (Pinocchio's ``computeCoriolisMatrix``).
+* ``g = dV/dq``: gravity torque (section 3.3).
+* ``tau_f = friction_viscous * dq + friction_coulomb * tanh(dq / FRICTION_EPS)``: joint
+  friction, zero by default. The Coulomb term uses ``tanh`` as a smooth sign so that stiff,
+  error-controlled integrators do not chatter at ``dq = 0``; ``FRICTION_EPS = 1e-2 rad/s``
+  reaches 76 % of the Coulomb torque at 0.01 rad/s and 99.9 % at 0.04 rad/s.
+
+The model is built programmatically (never parsed from a URDF) so that every parameter stays
+editable. Joint i rotates about ``z`` of DH frame i-1; its Pinocchio *joint frame* is DH frame
+i-1 turned by ``theta_i = q_i + theta_offset_i`` about that axis (origin ``o_{i-1}``, ``z``
+axis ``z_{i-1}``, ``x`` axis ``x_i``). The body frame of link i is DH frame i, reached from the
+joint frame by ``Tz(d_i) Tx(a_i) Rx(alpha_i)``. Masses, COMs and inertia tensors are given in
+DH frame i (``UR5Params.coms``, ``UR5Params.inertias``) and moved into the joint frames once.
+
+The batched methods broadcast over leading axes and loop the Pinocchio call in a tight loop;
+the ``*_unchecked`` methods are the simulator's hot path (no validation, (6,) float64 inputs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import as_joints, broadcast_joints
+from .params import UR5Params
+
+__all__ = ["FRICTION_EPS", "RigidBodyModel", "build_model"]
+
+FRICTION_EPS = 1e-2
+"""Velocity scale of the smooth Coulomb friction ``tanh(dq / FRICTION_EPS)`` [rad/s]."""
+
+_NDARRAY = np.ndarray
+_F64 = np.dtype(np.float64)
+_SHAPE6 = (6,)
+_isfinite = math.isfinite
+_crba = pin.crba
+_rnea = pin.rnea
+_aba = pin.aba
+_gravity = pin.computeGeneralizedGravity
+_nle = pin.nonLinearEffects
+_coriolis = pin.computeCoriolisMatrix
+
+F64 = NDArray[np.float64]
+
+
+def _dh_se3(a: float, d: float, alpha: float, theta: float = 0.0) -> pin.SE3:
+    """``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` as an SE3."""
+    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    R = np.array([[ct, -st * ca, st * sa], [st, ct * ca, -ct * sa], [0.0, sa, ca]])
+    p = np.array([a * ct, a * st, d])
+    return pin.SE3(R, p)
+
+
+def build_model(params: UR5Params) -> pin.Model:
+    """The Pinocchio model of ``params`` (joints ``joint1..6``, frame ``flange`` = DH frame 6).
+
+    Joint i+1 is placed in joint i's frame at ``Tz(d_i) Tx(a_i) Rx(alpha_i) Rz(offset_{i+1})``;
+    link i's inertia, given in DH frame i, is moved by ``Tz(d_i) Tx(a_i) Rx(alpha_i)``.
+    """
+    model = pin.Model()
+    model.name = "ur5"
+    model.gravity = pin.Motion(np.asarray(params.gravity, dtype=np.float64), np.zeros(3))
+    parent = 0
+    placement = _dh_se3(0.0, 0.0, 0.0, float(params.theta_offset[0]))
+    for i in range(6):
+        jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
+        X_joint_link = _dh_se3(float(params.a[i]), float(params.d[i]), float(params.alpha[i]))
+        inertia_link = pin.Inertia(
+            float(params.masses[i]),
+            np.array(params.coms[i], dtype=np.float64),
+            np.array(params.inertias[i], dtype=np.float64),
+        )
+        model.appendBodyToJoint(jid, X_joint_link.act(inertia_link), pin.SE3.Identity())
+        model.addFrame(pin.Frame(f"link{i + 1}", jid, X_joint_link, pin.FrameType.BODY), False)
+        parent = jid
+        if i < 5:
+            placement = X_joint_link * _dh_se3(0.0, 0.0, 0.0, float(params.theta_offset[i + 1]))
+    model.addFrame(pin.Frame("flange", parent, X_joint_link, pin.FrameType.OP_FRAME), False)
+    model.armature = np.array(params.armature, dtype=np.float64)
+    model.lowerPositionLimit = np.array(params.q_min, dtype=np.float64)
+    model.upperPositionLimit = np.array(params.q_max, dtype=np.float64)
+    model.velocityLimit = np.array(params.dq_max, dtype=np.float64)
+    model.effortLimit = np.array(params.tau_max, dtype=np.float64)
+    return model
+
+
+def _fast(x: Any) -> bool:
+    """True for a finite float64 ndarray of shape (6,): the cheap path of the checks.
+
+    ``x @ x`` is NaN/inf whenever an entry is; an overflow (|x| > 1e154) merely falls back to
+    the full check, so the test is exact.
+    """
+    return type(x) is _NDARRAY and x.shape == _SHAPE6 and x.dtype is _F64 and _isfinite(x.dot(x))
+
+
+class RigidBodyModel:
+    """The dynamics of one :class:`UR5Params`: a Pinocchio ``model`` and its ``data``.
+
+    Every public method validates its input (raising a :class:`~ur5core.UR5Error`) and
+    broadcasts over leading axes: ``q``, ``dq``, ``ddq``, ``tau`` are (..., 6) [rad, rad/s,
+    rad/s^2, N m]. A single (6,) float64 configuration takes a fast path.
+
+    Not thread-safe: ``data`` is one shared workspace (make one model per thread).
+    """
+
+    def __init__(self, params: UR5Params) -> None:
+        self.params = params
+        self.model: pin.Model = build_model(params)
+        self.data: pin.Data = self.model.createData()
+        self._viscous = np.array(params.friction_viscous, dtype=np.float64)
+        self._coulomb = np.array(params.friction_coulomb, dtype=np.float64)
+        self._has_friction = bool(np.any(self._viscous) or np.any(self._coulomb))
+        self._flange_id = self.model.getFrameId("flange")
+
+    def __repr__(self) -> str:
+        return f"RigidBodyModel(masses={self.params.masses.tolist()})"
+
+    # -- friction ---------------------------------------------------------------------------
+
+    def friction(self, dq: ArrayLike) -> F64:
+        """(..., 6) joint friction torque ``fv * dq + fc * tanh(dq / FRICTION_EPS)`` [N m]."""
+        v = as_joints(dq, "dq")
+        return self._friction(v)
+
+    def _friction(self, dq: F64) -> F64:
+        return self._viscous * dq + self._coulomb * np.tanh(dq / FRICTION_EPS)
+
+    # -- unchecked single-configuration hot path ----------------------------------------------
+
+    def crba_unchecked(self, q: F64) -> F64:
+        """(6, 6) symmetric M(q) (armature included); ``q`` trusted (6,) float64."""
+        return _crba(self.model, self.data, q).copy()
+
+    def rnea_unchecked(self, q: F64, dq: F64, ddq: F64) -> F64:
+        """(6,) inverse dynamics with friction; inputs trusted."""
+        tau = _rnea(self.model, self.data, q, dq, ddq).copy()
+        if self._has_friction:
+            tau += self._friction(dq)
+        return tau
+
+    def aba_unchecked(self, q: F64, dq: F64, tau: F64) -> F64:
+        """(6,) forward dynamics with friction; inputs trusted."""
+        if self._has_friction:
+            tau = tau - self._friction(dq)
+        return _aba(self.model, self.data, q, dq, tau).copy()
+
+    def gravity_unchecked(self, q: F64) -> F64:
+        """(6,) g(q); ``q`` trusted."""
+        return _gravity(self.model, self.data, q).copy()
+
+    def nle_unchecked(self, q: F64, dq: F64) -> F64:
+        """(6,) C(q, dq) dq + g(q) + friction; inputs trusted."""
+        n = _nle(self.model, self.data, q, dq).copy()
+        if self._has_friction:
+            n += self._friction(dq)
+        return n
+
+    def coriolis_unchecked(self, q: F64, dq: F64) -> F64:
+        """(6, 6) Christoffel C(q, dq); inputs trusted."""
+        return _coriolis(self.model, self.data, q, dq).copy()
+
+    # -- batching helpers -------------------------------------------------------------------
+
+    def _batch1(self, fn: Callable[..., F64], q: ArrayLike, tail: tuple[int, ...]) -> F64:
+        qa = as_joints(q, "q")
+        flat = qa.reshape(-1, 6)
+        out = np.empty((flat.shape[0], *tail))
+        model, data = self.model, self.data
+        for k in range(flat.shape[0]):
+            out[k] = fn(model, data, flat[k])
+        return out.reshape(qa.shape[:-1] + tail)
+
+    def _batch_args(self, names: tuple[str, ...], *xs: ArrayLike) -> tuple[tuple[int, ...], list]:
+        arrays = [as_joints(x, n) for x, n in zip(xs, names, strict=True)]
+        arrays = broadcast_joints(*arrays, names=names)
+        shape = arrays[0].shape[:-1]
+        flats = [np.ascontiguousarray(a.reshape(-1, 6)) for a in arrays]
+        return shape, flats
+
+    def _batch2(
+        self,
+        fn: Callable[..., F64],
+        names: tuple[str, ...],
+        tail: tuple[int, ...],
+        *xs: ArrayLike,
+    ) -> F64:
+        shape, flats = self._batch_args(names, *xs)
+        n = flats[0].shape[0]
+        out = np.empty((n, *tail))
+        model, data = self.model, self.data
+        if len(flats) == 2:
+            a, b = flats
+            for k in range(n):
+                out[k] = fn(model, data, a[k], b[k])
+        else:
+            a, b, c = flats
+            for k in range(n):
+                out[k] = fn(model, data, a[k], b[k], c[k])
+        return out.reshape(shape + tail)
+
+    # -- public, validated, batched ---------------------------------------------------------
+
+    def mass_matrix(self, q: ArrayLike) -> F64:
+        """Joint-space inertia M(q), symmetric positive definite, (..., 6, 6) [kg m^2]."""
+        if _fast(q):
+            return _crba(self.model, self.data, q).copy()
+        return self._batch1(_crba, q, (6, 6))
+
+    def coriolis(self, q: ArrayLike, dq: ArrayLike) -> F64:
+        """Christoffel-symbol Coriolis matrix C(q, dq), (..., 6, 6): ``dM/dt - 2C`` is skew.
+
+        ``C[k, j] = sum_i c_ijk dq_i``, ``c_ijk = (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) / 2``
+        (section 3.2). Friction is not part of C.
+        """
+        if _fast(q) and _fast(dq):
+            return _coriolis(self.model, self.data, q, dq).copy()
+        return self._batch2(_coriolis, ("q", "dq"), (6, 6), q, dq)
+
+    def gravity(self, q: ArrayLike) -> F64:
+        """Gravity torque g(q) = dV/dq, (..., 6) [N m]."""
+        if _fast(q):
+            return _gravity(self.model, self.data, q).copy()
+        return self._batch1(_gravity, q, (6,))
+
+    def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> F64:
+        """``C(q, dq) dq + g(q) + tau_f(dq)``, (..., 6) [N m]."""
+        if _fast(q) and _fast(dq):
+            return self.nle_unchecked(q, dq)  # type: ignore[arg-type]
+        n = self._batch2(_nle, ("q", "dq"), (6,), q, dq)
+        if self._has_friction:
+            n += self._friction(np.broadcast_to(as_joints(dq, "dq"), n.shape))
+        return n
+
+    def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> F64:
+        """``tau = M ddq + C dq + g + tau_f``, (..., 6) [N m] (Pinocchio's RNEA)."""
+        if _fast(q) and _fast(dq) and _fast(ddq):
+            return self.rnea_unchecked(q, dq, ddq)  # type: ignore[arg-type]
+        tau = self._batch2(_rnea, ("q", "dq", "ddq"), (6,), q, dq, ddq)
+        if self._has_friction:
+            tau += self._friction(np.broadcast_to(as_joints(dq, "dq"), tau.shape))
+        return tau
+
+    def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> F64:
+        """``ddq = M^-1 (tau - C dq - g - tau_f)``, (..., 6) [rad/s^2] (Pinocchio's ABA)."""
+        if _fast(q) and _fast(dq) and _fast(tau):
+            return self.aba_unchecked(q, dq, tau)  # type: ignore[arg-type]
+        if self._has_friction:
+            shape, (qf, vf, tf) = self._batch_args(("q", "dq", "tau"), q, dq, tau)
+            tf = tf - self._friction(vf)
+            return self._batch2(_aba, ("q", "dq", "tau"), (6,), qf, vf, tf).reshape(shape + (6,))
+        return self._batch2(_aba, ("q", "dq", "tau"), (6,), q, dq, tau)
+
+    def kinetic_energy(self, q: ArrayLike, dq: ArrayLike) -> F64:
+        """``dq^T M(q) dq / 2``, (...) [J] (armature included)."""
+        shape, (qf, vf) = self._batch_args(("q", "dq"), q, dq)
+        out = np.empty(qf.shape[0])
+        model, data = self.model, self.data
+        for k in range(qf.shape[0]):
+            v = vf[k]
+            out[k] = 0.5 * v @ _crba(model, data, qf[k]) @ v
+        return out.reshape(shape)
+
+    def potential_energy(self, q: ArrayLike) -> F64:
+        """Gravitational potential ``V(q) = -sum_i m_i g . p_ci``, (...) [J]; V = 0 at the base."""
+        qa = as_joints(q, "q")
+        flat = qa.reshape(-1, 6)
+        out = np.empty(flat.shape[0])
+        model, data = self.model, self.data
+        fn = pin.computePotentialEnergy
+        for k in range(flat.shape[0]):
+            out[k] = fn(model, data, flat[k])
+        return out.reshape(qa.shape[:-1])
+
+    def flange_pose(self, q: ArrayLike) -> F64:
+        """``T_base_flange`` from the Pinocchio model, (..., 4, 4) (agrees with ``fk``)."""
+        qa = as_joints(q, "q")
+        flat = qa.reshape(-1, 6)
+        out = np.empty((flat.shape[0], 4, 4))
+        model, data, fid = self.model, self.data, self._flange_id
+        for k in range(flat.shape[0]):
+            pin.forwardKinematics(model, data, flat[k])
+            out[k] = pin.updateFramePlacement(model, data, fid).homogeneous
+        return out.reshape(qa.shape[:-1] + (4, 4))
