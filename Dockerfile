@@ -1,0 +1,40 @@
+# UR5 Studio as a service: dashboard + REST API on 8000, 3D scene (viser) on 8080.
+#   docker build -t ur5studio .
+#   docker run -p 8000:8000 -p 8080:8080 -v ur5data:/data ur5studio
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    UR5_HOST=0.0.0.0 \
+    UR5_PORT=8000 \
+    UR5_SCENE_PORT=8080 \
+    UR5_DATA_DIR=/data \
+    UR5_STATIC_DIR=/app/static
+
+WORKDIR /app
+
+# Dependencies first, in their own layer: a code change does not reinstall them.
+COPY docker/requirements.txt /app/docker/requirements.txt
+RUN python -m pip install --no-cache-dir -r /app/docker/requirements.txt
+
+# Then the project itself (no dependency resolution: they are all above).
+COPY pyproject.toml README.md /app/
+COPY ur5core /app/ur5core
+COPY app /app/app
+COPY static /app/static
+RUN python -m pip install --no-cache-dir --no-deps /app \
+    && groupadd --system --gid 10001 ur5 \
+    && useradd --system --uid 10001 --gid 10001 --home-dir /data --shell /usr/sbin/nologin ur5 \
+    && mkdir -p /data \
+    && chown 10001:10001 /data
+
+USER 10001:10001
+VOLUME ["/data"]
+EXPOSE 8000 8080
+
+HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
+    CMD ["python", "-c", "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:' + os.environ.get('UR5_PORT', '8000') + '/api/health', timeout=4)"]
+
+CMD ["ur5", "serve"]
