@@ -1,0 +1,1371 @@
+// UR5 Studio dashboard: catalog and launch, live run view, history and overlay, kinematics, scene.
+import { api, ApiError } from "./api.js";
+import { el, fmtNum, makeField, plainSchema, readFields } from "./forms.js";
+import {
+  PLOTS, PLOT_CONFIG, RUN_COLORS, extensionFor, layoutFor, overlayLayout, overlaySeries, tracesFor,
+} from "./plots.js";
+
+const $ = (sel) => document.querySelector(sel);
+const FAMILIES = [
+  { id: "regulation", title: "Regulation", section: "4.1" },
+  { id: "tracking", title: "Trajectory tracking", section: "4.2" },
+  { id: "cartesian", title: "Cartesian control", section: "4.3" },
+];
+const LIVE = new Set(["queued", "running"]);
+const NARROW = () => window.matchMedia("(max-width: 760px)").matches;
+
+const state = {
+  openapi: null,
+  controllers: [],
+  scenarios: [],
+  controller: null,
+  paramFields: [],
+  simFields: [],
+  plantFields: [],
+  run: null, // {id, info, data, source, kind, duration}
+  runsOffset: 0,
+  runsLimit: 15,
+  runsTotal: null,
+  selected: new Map(), // id -> label, for the overlay
+  dataCache: new Map(),
+  scene: null,
+  lastFk: null,
+};
+
+// ---------------------------------------------------------------- notices
+
+function notify(message, kind = "error", title) {
+  const box = el("div", { class: `notice ${kind}` });
+  box.append(el("strong", { text: title || (kind === "error" ? "Something went wrong" : "Note") }));
+  box.append(el("div", { text: message }));
+  const close = el("button", { class: "close", type: "button", "aria-label": "Dismiss", text: "×" });
+  close.addEventListener("click", () => box.remove());
+  box.append(close);
+  $("#notices").append(box);
+  if (kind !== "error") setTimeout(() => box.remove(), 6000);
+  while ($("#notices").children.length > 4) $("#notices").firstChild.remove();
+}
+
+function reportError(err, what) {
+  const msg = err instanceof ApiError ? err.message : `${what || "The dashboard"}: ${err.message || err}`;
+  notify(msg, "error");
+}
+
+// ---------------------------------------------------------------- tabs
+
+const TAB_IDS = ["control", "runs", "kinematics", "scene"];
+
+function showView(name, { focus = false, push = true } = {}) {
+  if (!TAB_IDS.includes(name)) name = "control";
+  for (const id of TAB_IDS) {
+    const tab = $(`#tab-${id}`);
+    const on = id === name;
+    tab.setAttribute("aria-selected", String(on));
+    tab.tabIndex = on ? 0 : -1;
+    $(`#view-${id}`).hidden = !on;
+  }
+  if (focus) $(`#tab-${name}`).focus();
+  if (push && location.hash !== `#${name}`) history.replaceState(null, "", `#${name}`);
+  if (name === "runs") loadRuns();
+  if (name === "scene") ensureScene();
+  if (name === "control" && state.run) redrawLivePlot();
+  if (name === "runs" && !$("#overlay-plot").hidden) window.Plotly?.Plots.resize($("#overlay-plot"));
+}
+
+function initTabs() {
+  for (const id of TAB_IDS) {
+    const tab = $(`#tab-${id}`);
+    tab.addEventListener("click", () => showView(id));
+    tab.addEventListener("keydown", (ev) => {
+      const i = TAB_IDS.indexOf(id);
+      if (ev.key === "ArrowRight") showView(TAB_IDS[(i + 1) % TAB_IDS.length], { focus: true });
+      else if (ev.key === "ArrowLeft") showView(TAB_IDS[(i + TAB_IDS.length - 1) % TAB_IDS.length], { focus: true });
+      else return;
+      ev.preventDefault();
+    });
+  }
+  showView(location.hash.slice(1) || "control", { push: false });
+}
+
+// ---------------------------------------------------------------- server status
+
+async function checkHealth() {
+  const box = $("#server-status");
+  try {
+    const h = await api.get("/api/health", "Checking the server");
+    box.className = "server-status ok";
+    box.querySelector(".label").textContent = `API online${h && h.version ? ` · v${h.version}` : ""}`;
+  } catch (err) {
+    box.className = "server-status bad";
+    box.querySelector(".label").textContent = "API unreachable";
+    notify(err.message, "error", "The API does not answer");
+  }
+}
+
+// ---------------------------------------------------------------- OpenAPI (request schemas)
+
+function resolveRef(schema) {
+  return plainSchema(schema, state.openapi?.components ? { $defs: state.openapi.components.schemas } : null);
+}
+
+function runRequestSchema() {
+  const post = state.openapi?.paths?.["/api/runs"]?.post;
+  const s = post?.requestBody?.content?.["application/json"]?.schema;
+  if (!s) return null;
+  let r = resolveRef(s);
+  if (Array.isArray(r.anyOf) || Array.isArray(r.oneOf)) {
+    // A union of {scenario} and {controller, ...}: take the member with `controller`.
+    const members = (r.anyOf || r.oneOf).map(resolveRef);
+    r = members.find((m) => m.properties && m.properties.controller) || members[0];
+  }
+  return r && r.properties ? r : null;
+}
+
+function hasPath(path, method) {
+  return Boolean(state.openapi?.paths?.[path]?.[method]);
+}
+
+// ---------------------------------------------------------------- math
+
+function renderLaw(node, latex) {
+  node.classList.remove("raw");
+  node.textContent = "";
+  if (!latex) {
+    node.textContent = "—";
+    return;
+  }
+  const mj = window.MathJax;
+  if (mj && typeof mj.tex2svgPromise === "function") {
+    mj.tex2svgPromise(latex, { display: true })
+      .then((svg) => {
+        node.textContent = "";
+        node.append(svg);
+        node.setAttribute("data-rendered", "mathjax");
+      })
+      .catch(() => showRawLaw(node, latex));
+  } else if (mj && mj.startup && mj.startup.promise) {
+    mj.startup.promise.then(() => renderLaw(node, latex)).catch(() => showRawLaw(node, latex));
+    showRawLaw(node, latex);
+  } else {
+    showRawLaw(node, latex);
+  }
+}
+
+function showRawLaw(node, latex) {
+  node.classList.add("raw");
+  node.textContent = latex;
+  node.setAttribute("data-rendered", "raw");
+}
+
+// ---------------------------------------------------------------- catalog
+
+function familyOf(c) {
+  const f = (c.family || "").toLowerCase();
+  if (FAMILIES.some((x) => x.id === f)) return f;
+  const sec = String(c.section || "");
+  if (sec.startsWith("4.1")) return "regulation";
+  if (sec.startsWith("4.2")) return "tracking";
+  return "cartesian";
+}
+
+function sectionKey(sec) {
+  return String(sec || "").split(".").map((x) => x.padStart(3, "0")).join(".");
+}
+
+function renderCatalog() {
+  const root = $("#catalog");
+  root.textContent = "";
+  for (const fam of FAMILIES) {
+    const items = state.controllers.filter((c) => familyOf(c) === fam.id)
+      .sort((a, b) => sectionKey(a.section).localeCompare(sectionKey(b.section)));
+    if (!items.length) continue;
+    const group = el("div", { class: "catalog-group", role: "group", "aria-label": fam.title });
+    group.append(el("h3", {}, el("span", { class: "sec", text: fam.section }), fam.title));
+    for (const c of items) {
+      const b = el("button", {
+        type: "button", class: "catalog-item", "data-controller": c.id, "aria-pressed": "false",
+      }, el("span", { class: "sec", text: c.section || "" }), el("span", { text: c.title || c.id }));
+      b.addEventListener("click", () => selectController(c.id, { focusForm: true }));
+      group.append(b);
+    }
+    root.append(group);
+  }
+  if (!state.controllers.length) root.append(el("p", { class: "muted", text: "The API lists no controllers." }));
+}
+
+function renderPresets() {
+  const root = $("#presets");
+  root.textContent = "";
+  const list = [...state.scenarios].sort((a, b) => sectionKey(a.section || a.id).localeCompare(sectionKey(b.section || b.id)));
+  for (const s of list) {
+    const title = s.title || s.controller || s.id;
+    const run = el("button", {
+      type: "button", class: "btn small primary", "data-scenario": s.id,
+      "aria-label": `Run experiment ${s.section || s.id}: ${title}`, text: "Run",
+    });
+    run.addEventListener("click", () => launch({ scenario: s.id }, `${s.section || s.id} ${title}`));
+    const load = el("button", {
+      type: "button", class: "btn small", "aria-label": `Load experiment ${s.section || s.id} into the form`, text: "Edit",
+    });
+    load.addEventListener("click", () => loadScenario(s));
+    root.append(el("div", { class: "preset" },
+      el("span", { class: "p-title", text: title }),
+      el("span", { class: "p-sec", text: `§ ${s.section || s.id}${s.duration ? ` · ${fmtNum(s.duration)} s` : ""}` }),
+      el("span", { class: "p-actions" }, load, run)));
+  }
+  if (!list.length) root.append(el("p", { class: "muted", text: "The API lists no experiments." }));
+}
+
+function loadScenario(s) {
+  const c = state.controllers.find((x) => x.id === s.controller);
+  if (!c) {
+    notify(`Experiment ${s.id} uses controller "${s.controller}", which the API does not list.`);
+    return;
+  }
+  selectController(c.id, { focusForm: true });
+  for (const f of state.paramFields) if (s.params && f.name in s.params) f.set(s.params[f.name]);
+  for (const f of state.simFields) if (f.name in s && s[f.name] !== null && s[f.name] !== undefined) f.set(s[f.name]);
+  notify(`Experiment ${s.section || s.id} loaded into the form: adjust and launch.`, "info", "Loaded");
+}
+
+function defaultSimSchema() {
+  return {
+    duration: { type: "number", default: 10, minimum: 0.1, maximum: 60, description: "Simulated time [s]" },
+    output_rate: { type: "number", default: 200, minimum: 1, maximum: 2000, description: "Output samples per second [Hz]" },
+  };
+}
+
+function defaultPlantSchema() {
+  const group = {
+    type: "object",
+    properties: {
+      payload: {
+        type: "object",
+        properties: {
+          mass: { type: "number", default: 0, minimum: 0, maximum: 20, description: "Payload at the flange [kg]" },
+          com: { type: "array", items: { type: "number", minimum: -1, maximum: 1 }, minItems: 3, maxItems: 3, default: [0, 0, 0], description: "Payload centre of mass in the flange frame [m]" },
+        },
+      },
+      scale: {
+        type: "object",
+        properties: {
+          mass: { type: "number", default: 1, minimum: 0.1, maximum: 10, description: "Factor on every link mass" },
+          com: { type: "number", default: 1, minimum: 0.1, maximum: 10, description: "Factor on every centre of mass" },
+          inertia: { type: "number", default: 1, minimum: 0.1, maximum: 10, description: "Factor on every inertia" },
+        },
+      },
+    },
+  };
+  return { plant: group, model: group };
+}
+
+function flattenObject(prefix, schema, out) {
+  const s = resolveRef(schema);
+  if (s.type === "object" || s.properties) {
+    for (const [k, v] of Object.entries(s.properties || {})) flattenObject(prefix ? `${prefix}.${k}` : k, v, out);
+  } else {
+    out.push([prefix, s]);
+  }
+}
+
+const GROUP_LABELS = { plant: "Plant", model: "Controller model" };
+
+function prettyPath(path) {
+  const parts = path.split(".");
+  const group = GROUP_LABELS[parts[0]] || parts[0];
+  const rest = parts.slice(1).join(" ").replace(/_/g, " ");
+  return `${group}: ${rest}`;
+}
+
+function buildSimAndPlant() {
+  const rr = runRequestSchema();
+  const props = rr ? rr.properties : { ...defaultSimSchema(), ...defaultPlantSchema() };
+  const sim = $("#sim-fields");
+  sim.textContent = "";
+  state.simFields = [];
+  for (const name of ["duration", "output_rate"]) {
+    const sch = props[name] || defaultSimSchema()[name];
+    const s = resolveRef(sch);
+    if (name === "duration" && state.controller) {
+      const d = state.controller.default_duration ?? state.controller.duration;
+      if (typeof d === "number") s.default = d;
+    }
+    if (s.default === undefined || s.default === null) s.default = defaultSimSchema()[name].default;
+    const f = makeField(name, s, null, { label: name === "duration" ? "Duration" : "Output rate" });
+    state.simFields.push(f);
+    sim.append(f.node);
+  }
+  const plant = $("#plant-fields");
+  plant.textContent = "";
+  state.plantFields = [];
+  for (const group of ["plant", "model"]) {
+    if (!props[group]) continue;
+    const leaves = [];
+    flattenObject(group, props[group], leaves);
+    if (!leaves.length) continue;
+    plant.append(el("div", { class: "field wide" }, el("div", { class: "label", text: GROUP_LABELS[group] })));
+    for (const [path, s] of leaves) {
+      const f = makeField(path, s, null, { label: prettyPath(path).split(": ")[1] });
+      f.group = group;
+      state.plantFields.push(f);
+      plant.append(f.node);
+    }
+  }
+}
+
+function selectController(id, { focusForm = false } = {}) {
+  const c = state.controllers.find((x) => x.id === id);
+  if (!c) return;
+  state.controller = c;
+  for (const b of document.querySelectorAll(".catalog-item")) {
+    b.setAttribute("aria-pressed", String(b.dataset.controller === id));
+  }
+  $("#ctrl-empty").hidden = true;
+  $("#run-form").hidden = false;
+  $("#ctrl-section").textContent = c.section ? `§ ${c.section}` : "";
+  $("#ctrl-title").textContent = c.title || c.id;
+  $("#ctrl-id").textContent = c.id;
+  $("#ctrl-desc").textContent = c.description || "";
+  renderLaw($("#ctrl-law"), c.law);
+  const schema = c.params || c.params_schema || c.schema || {};
+  const root = $("#param-fields");
+  root.textContent = "";
+  state.paramFields = [];
+  for (const [name, s] of Object.entries(schema.properties || {})) {
+    const f = makeField(name, s, schema);
+    state.paramFields.push(f);
+    root.append(f.node);
+  }
+  if (!state.paramFields.length) root.append(el("p", { class: "muted small", text: "This controller has no parameters." }));
+  buildSimAndPlant();
+  $("#form-summary").hidden = true;
+  if (focusForm) (state.paramFields[0] || state.simFields[0])?.focus();
+}
+
+// ---------------------------------------------------------------- launch
+
+function buildGroups(fields) {
+  const out = {};
+  const changed = {};
+  for (const f of fields) {
+    const r = f.read();
+    const parts = f.name.split(".");
+    let node = out;
+    for (const p of parts.slice(0, -1)) node = node[p] ??= {};
+    node[parts.at(-1)] = r.value;
+    const def = f.schema.default;
+    if (JSON.stringify(def) !== JSON.stringify(r.value)) changed[parts[0]] = true;
+  }
+  return { out, changed };
+}
+
+function collectForm() {
+  const all = [...state.paramFields, ...state.simFields, ...state.plantFields];
+  const r = readFields(all);
+  if (!r.ok) {
+    const bad = all.filter((f) => f.node.querySelector('[aria-invalid="true"]'));
+    const names = bad.map((f) => (f.group ? prettyPath(f.name) : f.node.querySelector("label, .label")?.firstChild?.textContent || f.name));
+    const box = $("#form-summary");
+    box.hidden = false;
+    box.textContent = `Not launched: fix ${bad.length === 1 ? "this field" : `these ${bad.length} fields`} first — ${names.join(", ")}.`;
+    if (bad.some((f) => f.group)) $("#plant-details").open = true;
+    r.firstBad.focus();
+    return null;
+  }
+  $("#form-summary").hidden = true;
+  const params = {};
+  for (const f of state.paramFields) params[f.name] = r.values[f.name];
+  const body = { controller: state.controller.id, params };
+  for (const f of state.simFields) body[f.name] = r.values[f.name];
+  const { out, changed } = buildGroups(state.plantFields);
+  for (const g of Object.keys(out)) if (changed[g]) body[g] = out[g];
+  return body;
+}
+
+function showServerFieldErrors(err) {
+  if (!(err instanceof ApiError) || !err.fields.length) return false;
+  let shown = false;
+  const all = [...state.paramFields, ...state.simFields, ...state.plantFields];
+  for (const fe of err.fields) {
+    const path = fe.path.filter((p) => !/^\d+$/.test(p));
+    const key = path[0] === "params" ? path.slice(1).join(".") : path.join(".");
+    const f = all.find((x) => x.name === key) || all.find((x) => key.startsWith(`${x.name}.`) || x.name === path.at(-1));
+    if (f) {
+      f.showError(fe.msg);
+      shown = true;
+    }
+  }
+  return shown;
+}
+
+async function launch(body, label) {
+  const btn = $("#launch");
+  btn.disabled = true;
+  try {
+    const res = await api.post("/api/runs", body, "Launching the run");
+    const id = res.id ?? res.run_id;
+    if (id === undefined) throw new ApiError("Launching the run: the server answered without a run id.");
+    showView("control");
+    await openRun(id, { label });
+  } catch (err) {
+    if (showServerFieldErrors(err)) {
+      const box = $("#form-summary");
+      box.hidden = false;
+      box.textContent = `The server refused the run: ${err.fields.map((f) => `${f.path.join(".")}: ${f.msg}`).join("; ")}`;
+    }
+    reportError(err, "Launching the run");
+  } finally {
+    btn.disabled = false;
+  }
+}
+
+// ---------------------------------------------------------------- the run view
+
+function closeStream() {
+  if (state.run && state.run.source) {
+    state.run.source.close();
+    state.run.source = null;
+  }
+}
+
+function controllerTitle(id) {
+  const c = state.controllers.find((x) => x.id === id);
+  return c ? `${c.section ? `${c.section} ` : ""}${c.title || c.id}` : id || "run";
+}
+
+function runConfig(info) {
+  return info?.config || info?.request || {};
+}
+
+function runController(info) {
+  const cfg = runConfig(info);
+  return info?.controller || cfg.controller || null;
+}
+
+function runDuration(info) {
+  const cfg = runConfig(info);
+  return Number(cfg.duration ?? info?.duration) || null;
+}
+
+function setStatus(status) {
+  const chip = $("#live-status");
+  chip.className = `chip ${status || ""}`;
+  chip.textContent = status || "—";
+  const bar = $("#progress");
+  bar.classList.toggle("done", status === "completed");
+  bar.classList.toggle("failed", ["diverged", "error", "cancelled", "interrupted"].includes(status));
+  $("#live-cancel").hidden = !LIVE.has(status);
+  if (state.run) state.run.status = status;
+}
+
+function setProgress(p) {
+  const pct = Math.max(0, Math.min(100, Number(p) * 100));
+  if (!Number.isFinite(pct)) return;
+  $("#progress-fill").style.width = `${pct}%`;
+  $("#progress").setAttribute("aria-valuenow", pct.toFixed(1));
+  $("#progress-text").textContent = `${Math.floor(pct)} %`;
+}
+
+function emptyData() {
+  return { t: [], q: [], dq: [], tau: [], qd: [], dqd: [], e: [], p: [], p_d: [] };
+}
+
+function plotKinds(run) {
+  const kinds = ["joints", "errors", "torques"];
+  const c = state.controllers.find((x) => x.id === run.controller);
+  const cart = (c && familyOf(c) === "cartesian") || (run.data.p && run.data.p.length && run.data.p_d && run.data.p_d.length);
+  if (cart) kinds.push("task");
+  return kinds;
+}
+
+function renderPlotTabs() {
+  const run = state.run;
+  const root = $("#plot-tabs");
+  const kinds = plotKinds(run);
+  if (!kinds.includes(run.kind)) run.kind = kinds[0];
+  root.textContent = "";
+  for (const k of kinds) {
+    const b = el("button", {
+      type: "button", role: "tab", "aria-selected": String(k === run.kind), "data-plot": k,
+      tabindex: k === run.kind ? "0" : "-1", text: PLOTS[k].label,
+    });
+    b.addEventListener("click", () => {
+      run.kind = k;
+      renderPlotTabs();
+      redrawLivePlot();
+    });
+    b.addEventListener("keydown", (ev) => {
+      const i = kinds.indexOf(k);
+      const next = ev.key === "ArrowRight" ? kinds[(i + 1) % kinds.length] : ev.key === "ArrowLeft" ? kinds[(i + kinds.length - 1) % kinds.length] : null;
+      if (!next) return;
+      ev.preventDefault();
+      run.kind = next;
+      renderPlotTabs();
+      redrawLivePlot();
+      root.querySelector(`[data-plot="${next}"]`).focus();
+    });
+    root.append(b);
+  }
+}
+
+function updatePointCount() {
+  const n = state.run ? state.run.data.t.length : 0;
+  const node = $("#live-plot");
+  node.dataset.points = String(n);
+  const t = n ? state.run.data.t[n - 1] : 0;
+  $("#plot-points").textContent = n ? `${n} samples · t = ${fmtNum(t)} s` : "Waiting for the first samples…";
+}
+
+function redrawLivePlot() {
+  const run = state.run;
+  if (!run || !window.Plotly || $("#view-control").hidden) return;
+  const div = $("#live-plot");
+  div.style.height = run.kind === "joints" ? (NARROW() ? "900px" : "560px") : (run.kind === "task" ? "520px" : "400px");
+  window.Plotly.react(div, tracesFor(run.kind, run.data), layoutFor(run.kind, NARROW(), run.duration), PLOT_CONFIG);
+  run.drawn = run.data.t.length;
+  updatePointCount();
+}
+
+function appendSamples(start, arrays) {
+  const run = state.run;
+  const d = run.data;
+  const n = (arrays.t || []).length;
+  if (!n) return;
+  let from = 0;
+  if (start !== undefined && start !== null) {
+    if (start > d.t.length) {
+      run.gap = true; // missed samples: the full data is fetched at the end
+    } else if (start < d.t.length) {
+      from = d.t.length - start; // overlap with what we have
+    }
+  }
+  if (from >= n) return;
+  const chunk = {};
+  for (const [k, v] of Object.entries(arrays)) {
+    if (!Array.isArray(v)) continue;
+    const part = v.slice(from);
+    chunk[k] = part;
+    if (!d[k]) d[k] = [];
+    for (const x of part) d[k].push(x);
+  }
+  const div = $("#live-plot");
+  const kinds = plotKinds(run);
+  if (!$("#plot-tabs").querySelector(`[data-plot="${kinds.at(-1)}"]`)) renderPlotTabs();
+  if (window.Plotly && div.data && run.drawn === d.t.length - chunk.t.length && !$("#view-control").hidden) {
+    const ext = extensionFor(run.kind, chunk);
+    window.Plotly.extendTraces(div, { x: ext.x, y: ext.y }, ext.indices);
+    run.drawn = d.t.length;
+    updatePointCount();
+  } else {
+    redrawLivePlot();
+  }
+  if (run.duration && d.t.length) setProgress(Math.max(run.progress || 0, d.t.at(-1) / run.duration));
+}
+
+function normalizeData(raw) {
+  const d = emptyData();
+  if (!raw) return d;
+  const src = raw.arrays || raw.data || raw;
+  for (const [k, v] of Object.entries(src)) if (Array.isArray(v)) d[k] = v;
+  return d;
+}
+
+async function fetchData(id) {
+  if (state.dataCache.has(id)) return state.dataCache.get(id);
+  const raw = await api.get(`/api/runs/${id}/data`, `Loading the data of run ${id}`);
+  const d = normalizeData(raw);
+  state.dataCache.set(id, d);
+  return d;
+}
+
+async function openRun(id, { label } = {}) {
+  closeStream();
+  $("#live-empty").hidden = true;
+  $("#live-body").hidden = false;
+  $("#metrics").textContent = "";
+  setProgress(0);
+  state.run = { id, info: null, data: emptyData(), kind: state.run?.kind || "joints", progress: 0, drawn: 0 };
+  const run = state.run;
+  $("#live-id").textContent = `#${id}`;
+  $("#live-name").textContent = label || "";
+  setStatus("queued");
+  for (const [sel, ext] of [["#live-csv", "data.csv"], ["#live-json", "data"]]) {
+    const a = $(sel);
+    a.href = `/api/runs/${id}/${ext}`;
+    a.setAttribute("download", `ur5-run-${id}.${ext === "data" ? "json" : "csv"}`);
+    a.hidden = true;
+  }
+  $("#live-play").hidden = !hasPath("/api/scene/playback", "post");
+  let info;
+  try {
+    info = await api.get(`/api/runs/${id}`, `Loading run ${id}`);
+  } catch (err) {
+    reportError(err);
+    setStatus("error");
+    return;
+  }
+  if (state.run !== run) return;
+  run.info = info;
+  run.controller = runController(info);
+  run.duration = runDuration(info);
+  $("#live-name").textContent = label || controllerTitle(run.controller);
+  setStatus(info.status);
+  renderPlotTabs();
+  redrawLivePlot();
+  if (LIVE.has(info.status)) {
+    setProgress(info.progress ?? 0);
+    stream(run);
+  } else {
+    await finishRun(run, info);
+  }
+}
+
+function parseEvent(ev) {
+  try {
+    return JSON.parse(ev.data);
+  } catch {
+    return null;
+  }
+}
+
+function stream(run) {
+  const src = new EventSource(`/api/runs/${run.id}/events`);
+  run.source = src;
+  src.addEventListener("progress", (ev) => {
+    const m = parseEvent(ev);
+    if (!m || state.run !== run) return;
+    if (m.status) setStatus(m.status);
+    else if (run.status === "queued") setStatus("running");
+    const p = m.progress ?? m.fraction ?? (m.t !== undefined && run.duration ? m.t / run.duration : null);
+    if (p !== null && p !== undefined) {
+      run.progress = Math.max(run.progress || 0, Number(p));
+      setProgress(run.progress);
+    }
+  });
+  src.addEventListener("samples", (ev) => {
+    const m = parseEvent(ev);
+    if (!m || state.run !== run) return;
+    if (run.status === "queued") setStatus("running");
+    appendSamples(m.start_index ?? m.start, m.arrays || m.samples || m);
+  });
+  src.addEventListener("done", async (ev) => {
+    const m = parseEvent(ev) || {};
+    src.close();
+    run.source = null;
+    if (state.run !== run) return;
+    let info = run.info;
+    try {
+      info = await api.get(`/api/runs/${run.id}`, `Loading run ${run.id}`);
+    } catch (err) {
+      reportError(err);
+      info = { ...run.info, status: m.status || "completed", metrics: m.metrics };
+    }
+    await finishRun(run, info);
+  });
+  src.addEventListener("error", async (ev) => {
+    if (state.run !== run) return;
+    const m = ev.data ? parseEvent(ev) : null;
+    if (ev.data !== undefined) {
+      // A named `error` event from the server: the run failed.
+      src.close();
+      run.source = null;
+      const msg = (m && (m.message || m.detail || m.error)) || ev.data;
+      notify(`Run ${run.id}: ${msg}`, "error", "The run failed");
+      let info = { ...run.info, status: (m && m.status) || "error" };
+      try {
+        info = await api.get(`/api/runs/${run.id}`, `Loading run ${run.id}`);
+      } catch { /* keep what we have */ }
+      await finishRun(run, info);
+      return;
+    }
+    if (src.readyState === EventSource.CLOSED) {
+      run.source = null;
+      notify(`The live stream of run ${run.id} was lost; showing what the server has stored.`, "error", "Stream interrupted");
+      try {
+        await finishRun(run, await api.get(`/api/runs/${run.id}`, `Loading run ${run.id}`));
+      } catch (err) {
+        reportError(err);
+      }
+    }
+  });
+}
+
+async function finishRun(run, info) {
+  run.info = info;
+  setStatus(info.status);
+  if (info.status === "completed") setProgress(1);
+  else if (info.progress !== undefined && info.progress !== null) setProgress(info.progress);
+  const hasData = !LIVE.has(info.status);
+  $("#live-csv").hidden = !hasData;
+  $("#live-json").hidden = !hasData;
+  if (hasData) {
+    try {
+      state.dataCache.delete(run.id);
+      const d = await fetchData(run.id);
+      if (state.run !== run) return;
+      run.data = d;
+      renderPlotTabs();
+      redrawLivePlot();
+    } catch (err) {
+      reportError(err);
+    }
+  }
+  renderMetrics($("#metrics"), info);
+  if (["diverged", "interrupted", "cancelled"].includes(info.status)) {
+    const why = info.error || info.message || info.info?.reason || "";
+    notify(`Run ${run.id} ended ${info.status}${why ? `: ${why}` : "."}`, "error", `Run ${info.status}`);
+  }
+}
+
+// ---------------------------------------------------------------- metrics
+
+const METRIC_LABELS = {
+  final_error: ["Final error", "rad"],
+  steady_state_error: ["Steady-state error", "rad"],
+  settling_time: ["Settling time", "s"],
+  overshoot: ["Overshoot", "%"],
+  rms_error: ["RMS error", "rad"],
+  rms: ["RMS error", "rad"],
+  peak_torque: ["Peak torque", "N·m"],
+  rms_torque: ["RMS torque", "N·m"],
+  effort: ["Effort", "N²·m²·s"],
+  final_task_error: ["Final task-space error", "m"],
+  task_final_error: ["Final task-space error", "m"],
+  task_rms_error: ["Task-space RMS error", "m"],
+};
+const METRIC_ORDER = Object.keys(METRIC_LABELS);
+
+function metricLabel(k) {
+  const known = METRIC_LABELS[k];
+  if (known) return known;
+  const unit = /_s$|time/.test(k) ? "s" : /torque|tau/.test(k) ? "N·m" : "";
+  return [k.replace(/_/g, " ").replace(/^./, (c) => c.toUpperCase()), unit];
+}
+
+function fmtMetric(v) {
+  if (v === null || v === undefined) return "—";
+  if (typeof v === "number") return Number.isFinite(v) ? fmtNum(v) : "not reached";
+  if (typeof v === "boolean") return v ? "yes" : "no";
+  return String(v);
+}
+
+function renderMetrics(root, info) {
+  root.textContent = "";
+  const m = info?.metrics;
+  if (m && typeof m === "object" && Object.keys(m).length) {
+    root.append(el("h3", { text: "Metrics" }));
+    const keys = Object.keys(m).sort((a, b) => {
+      const ia = METRIC_ORDER.indexOf(a);
+      const ib = METRIC_ORDER.indexOf(b);
+      return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib);
+    });
+    const vecKeys = keys.filter((k) => Array.isArray(m[k]) && m[k].length === 6);
+    const scalarKeys = keys.filter((k) => !Array.isArray(m[k]) && (typeof m[k] !== "object" || m[k] === null));
+    const otherKeys = keys.filter((k) => !vecKeys.includes(k) && !scalarKeys.includes(k));
+    if (vecKeys.length) {
+      const head = el("tr", {}, el("th", { scope: "col", text: "Per joint" }),
+        ...[1, 2, 3, 4, 5, 6].map((j) => el("th", { scope: "col", class: "num", text: `J${j}` })));
+      const body = el("tbody");
+      for (const k of vecKeys) {
+        const [label, unit] = metricLabel(k);
+        body.append(el("tr", { "data-metric": k },
+          el("th", { scope: "row", text: `${label}${unit ? ` [${unit}]` : ""}` }),
+          ...m[k].map((v) => el("td", { class: "num", text: fmtMetric(v) }))));
+      }
+      root.append(el("div", { class: "table-wrap" }, el("table", { class: "data metrics-table" }, el("thead", {}, head), body)));
+    }
+    if (scalarKeys.length || otherKeys.length) {
+      const dl = el("dl", { class: "kv" });
+      for (const k of scalarKeys) {
+        const [label, unit] = metricLabel(k);
+        dl.append(el("dt", { text: `${label}${unit ? ` [${unit}]` : ""}` }), el("dd", { "data-metric": k, text: fmtMetric(m[k]) }));
+      }
+      for (const k of otherKeys) {
+        const [label] = metricLabel(k);
+        dl.append(el("dt", { text: label }), el("dd", { "data-metric": k, text: Array.isArray(m[k]) ? m[k].map(fmtMetric).join(", ") : JSON.stringify(m[k]) }));
+      }
+      root.append(dl);
+    }
+  } else if (!LIVE.has(info?.status)) {
+    root.append(el("p", { class: "muted small", text: "The server reported no metrics for this run." }));
+  }
+  renderRunInfo(root, info);
+}
+
+function flatEntries(obj, prefix = "", out = []) {
+  for (const [k, v] of Object.entries(obj || {})) {
+    const key = prefix ? `${prefix}.${k}` : k;
+    if (v && typeof v === "object" && !Array.isArray(v)) flatEntries(v, key, out);
+    else out.push([key, v]);
+  }
+  return out;
+}
+
+function renderRunInfo(root, info) {
+  const extra = info?.info;
+  if (extra && typeof extra === "object" && Object.keys(extra).length) {
+    root.append(el("h3", { text: "Controller information" }));
+    const entries = flatEntries(extra);
+    const bound = entries.find(([k]) => /bound|alpha/i.test(k));
+    const dl = el("dl", { class: "kv run-info" });
+    for (const [k, v] of entries) {
+      const shown = Array.isArray(v) ? (v.length > 12 ? `${v.length} values, last ${fmtMetric(v.at(-1))}` : v.map(fmtMetric).join(", ")) : fmtMetric(v);
+      dl.append(el("dt", { text: k.replace(/_/g, " ") }), el("dd", { "data-info": k, text: shown }));
+    }
+    root.append(dl);
+    if (bound) {
+      const kpMin = ilcKpMin(info);
+      const b = Number(bound[1]);
+      const text = Number.isFinite(b)
+        ? `Theoretical convergence bound: λmin(Kp) must exceed α ≈ ${fmtNum(b)} N·m/rad` +
+          (kpMin !== null ? `; this run has λmin(Kp) = ${fmtNum(kpMin)} → ${kpMin > b ? "satisfied" : "not satisfied"}.` : ".")
+        : `Theoretical bound: ${bound[1]}`;
+      root.append(el("div", { class: `callout ${kpMin !== null && kpMin <= b ? "warn" : "info"}`, "data-ilc-bound": "", text }));
+    }
+  }
+  const events = info?.events;
+  if (Array.isArray(events) && events.length) {
+    root.append(el("h3", { text: `Events (${events.length})` }));
+    const ul = el("ul", { class: "small mono events" });
+    for (const e of events.slice(0, 50)) {
+      const t = e.t !== undefined ? `t = ${fmtNum(e.t)} s · ` : "";
+      const rest = typeof e === "object" ? (e.message || e.kind || e.type || JSON.stringify(e)) : String(e);
+      ul.append(el("li", { text: `${t}${rest}` }));
+    }
+    root.append(ul);
+  }
+}
+
+function ilcKpMin(info) {
+  const p = runConfig(info).params || {};
+  const kp = p.kp ?? p.Kp;
+  if (typeof kp === "number") return kp;
+  if (Array.isArray(kp) && kp.length) return Math.min(...kp);
+  return null;
+}
+
+async function cancelRun() {
+  const run = state.run;
+  if (!run) return;
+  try {
+    await api.del(`/api/runs/${run.id}`, `Cancelling run ${run.id}`);
+    notify(`Run ${run.id} was cancelled.`, "info", "Cancelled");
+  } catch (err) {
+    reportError(err);
+  }
+}
+
+async function playInScene(id) {
+  try {
+    await api.post("/api/scene/playback", { run_id: id }, "Playing the run in the 3D scene");
+    notify(`The 3D scene is playing run ${id}.`, "info", "Playback");
+    showView("scene");
+  } catch (err) {
+    reportError(err);
+  }
+}
+
+// ---------------------------------------------------------------- history
+
+function fmtDate(v) {
+  if (!v) return "—";
+  const d = typeof v === "number" ? new Date(v > 1e12 ? v : v * 1000) : new Date(v);
+  if (Number.isNaN(d.getTime())) return String(v);
+  return d.toLocaleString(undefined, { year: "numeric", month: "short", day: "2-digit", hour: "2-digit", minute: "2-digit", second: "2-digit" });
+}
+
+function finalErrorSummary(info) {
+  const m = info?.metrics;
+  if (!m) return null;
+  const v = m.final_error ?? m.steady_state_error ?? m.final_task_error;
+  if (Array.isArray(v)) return Math.hypot(...v.filter(Number.isFinite));
+  return typeof v === "number" ? v : null;
+}
+
+async function loadRuns() {
+  const body = $("#runs-body");
+  let res;
+  try {
+    res = await api.get(`/api/runs?limit=${state.runsLimit}&offset=${state.runsOffset}`, "Loading the run history");
+  } catch (err) {
+    body.textContent = "";
+    body.append(el("tr", {}, el("td", { colspan: "8", class: "muted", text: err.message })));
+    reportError(err);
+    return;
+  }
+  const items = Array.isArray(res) ? res : res.items || res.runs || [];
+  state.runsTotal = Array.isArray(res) ? null : res.total ?? null;
+  body.textContent = "";
+  if (!items.length) {
+    body.append(el("tr", {}, el("td", { colspan: "8", class: "muted", text: state.runsOffset ? "No older runs." : "No runs yet: launch one from the Control view." })));
+  }
+  for (const r of items) body.append(runRow(r));
+  const total = state.runsTotal;
+  const to = state.runsOffset + items.length;
+  $("#runs-page").textContent = items.length ? `${state.runsOffset + 1}–${to}${total !== null ? ` of ${total}` : ""}` : "";
+  $("#runs-prev").disabled = state.runsOffset === 0;
+  $("#runs-next").disabled = total !== null ? to >= total : items.length < state.runsLimit;
+  updateOverlayButton();
+}
+
+function runRow(r) {
+  const id = r.id ?? r.run_id;
+  const ctrl = runController(r);
+  const title = controllerTitle(ctrl);
+  const scen = runConfig(r).scenario || r.scenario;
+  const label = `#${id} ${title}`;
+  const tr = el("tr", { "data-run": String(id) });
+  const box = el("input", { type: "checkbox", "aria-label": `Select run ${id} for the overlay` });
+  box.checked = state.selected.has(id);
+  box.disabled = r.status !== "completed" && r.status !== "diverged";
+  tr.classList.toggle("selected", box.checked);
+  box.addEventListener("change", () => {
+    if (box.checked) state.selected.set(id, label);
+    else state.selected.delete(id);
+    tr.classList.toggle("selected", box.checked);
+    updateOverlayButton();
+  });
+  const open = el("button", { type: "button", class: "btn small", text: "Open", "aria-label": `Open run ${id}` });
+  open.addEventListener("click", () => {
+    showView("control");
+    if (ctrl && state.controllers.some((c) => c.id === ctrl)) {
+      selectController(ctrl);
+      const p = runConfig(r).params || {};
+      for (const f of state.paramFields) if (f.name in p) f.set(p[f.name]);
+    }
+    openRun(id);
+  });
+  const csv = el("a", { class: "btn small", href: `/api/runs/${id}/data.csv`, download: `ur5-run-${id}.csv`, text: "CSV", "aria-label": `Download run ${id} as CSV` });
+  const json = el("a", { class: "btn small", href: `/api/runs/${id}/data`, download: `ur5-run-${id}.json`, text: "JSON", "aria-label": `Download run ${id} as JSON` });
+  const del = el("button", { type: "button", class: "btn small danger-ghost", text: "Delete", "aria-label": `Delete run ${id}` });
+  let armed = null;
+  del.addEventListener("click", async () => {
+    if (!armed) {
+      del.textContent = "Confirm delete";
+      armed = setTimeout(() => { del.textContent = "Delete"; armed = null; }, 4000);
+      return;
+    }
+    clearTimeout(armed);
+    try {
+      await api.del(`/api/runs/${id}`, `Deleting run ${id}`);
+      state.selected.delete(id);
+      state.dataCache.delete(id);
+      notify(`Run ${id} was deleted.`, "info", "Deleted");
+      loadRuns();
+    } catch (err) {
+      reportError(err);
+    }
+  });
+  const finished = !LIVE.has(r.status);
+  const fe = finalErrorSummary(r);
+  tr.append(
+    el("td", {}, box),
+    el("td", { class: "mono", text: `#${id}` }),
+    el("td", {}, el("span", { text: title }), scen ? el("span", { class: "muted small", text: ` · experiment ${scen}` }) : null),
+    el("td", {}, el("span", { class: `chip ${r.status}`, text: r.status + (LIVE.has(r.status) && r.progress !== undefined ? ` ${Math.round(100 * r.progress)} %` : "") })),
+    el("td", { class: "small", text: fmtDate(r.created_at ?? r.created) }),
+    el("td", { class: "num", text: runDuration(r) ? `${fmtNum(runDuration(r))} s` : "—" }),
+    el("td", { class: "num", text: fe === null ? "—" : fmtNum(fe) }),
+    el("td", {}, el("div", { class: "row-actions" }, open, ...(finished ? [csv, json] : []), del)),
+  );
+  return tr;
+}
+
+function updateOverlayButton() {
+  const n = state.selected.size;
+  const btn = $("#overlay-btn");
+  btn.disabled = n < 2;
+  btn.textContent = n ? `Overlay selected (${n})` : "Overlay selected";
+}
+
+async function overlay() {
+  const ids = [...state.selected.keys()];
+  if (ids.length < 2) return;
+  const signal = $("#overlay-signal").value;
+  const joint = Number($("#overlay-joint").value);
+  const traces = [];
+  const rows = [];
+  let unit = "";
+  for (const [i, id] of ids.entries()) {
+    let d;
+    let info;
+    try {
+      [d, info] = await Promise.all([fetchData(id), api.get(`/api/runs/${id}`, `Loading run ${id}`)]);
+    } catch (err) {
+      reportError(err);
+      continue;
+    }
+    const s = overlaySeries(signal, joint, d);
+    unit = s.unit;
+    const name = state.selected.get(id) || `#${id}`;
+    traces.push({ x: s.t, y: s.y, name, mode: "lines", line: { color: RUN_COLORS[i % RUN_COLORS.length], width: 1.8 } });
+    rows.push([name, info]);
+  }
+  if (!traces.length) return;
+  $("#overlay-empty").hidden = true;
+  const div = $("#overlay-plot");
+  div.hidden = false;
+  div.style.height = NARROW() ? "420px" : "440px";
+  await window.Plotly.react(div, traces, overlayLayout(unit, NARROW()), PLOT_CONFIG);
+  div.dataset.traces = String(traces.length);
+  renderComparison($("#overlay-metrics"), rows);
+}
+
+function renderComparison(root, rows) {
+  root.textContent = "";
+  const keys = [];
+  for (const [, info] of rows) for (const k of Object.keys(info.metrics || {})) if (!keys.includes(k)) keys.push(k);
+  keys.sort((a, b) => {
+    const ia = METRIC_ORDER.indexOf(a);
+    const ib = METRIC_ORDER.indexOf(b);
+    return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib);
+  });
+  if (!keys.length) return;
+  const summary = (v) => (Array.isArray(v) ? (v.every(Number.isFinite) ? `max ${fmtNum(Math.max(...v.map(Math.abs)))}` : "not reached") : fmtMetric(v));
+  root.append(el("h3", { text: "Comparison" }));
+  const head = el("tr", {}, el("th", { scope: "col", text: "Run" }), ...keys.map((k) => {
+    const [label, u] = metricLabel(k);
+    return el("th", { scope: "col", class: "num", text: `${label}${u ? ` [${u}]` : ""}` });
+  }));
+  const body = el("tbody");
+  for (const [name, info] of rows) {
+    body.append(el("tr", {}, el("th", { scope: "row", text: name }), ...keys.map((k) => el("td", { class: "num", text: summary((info.metrics || {})[k]) }))));
+  }
+  root.append(el("div", { class: "table-wrap" }, el("table", { class: "data" }, el("thead", {}, head), body)));
+}
+
+// ---------------------------------------------------------------- kinematics
+
+const DEG = Math.PI / 180;
+const FK_DEFAULT_RAD = [0.3, -1.2, 1.4, -0.5, 1.1, 0.2];
+
+function unit() {
+  return $("#unit-rad").checked ? "rad" : "deg";
+}
+
+function toRad(v) {
+  return unit() === "deg" ? v * DEG : v;
+}
+
+function fromRad(v) {
+  return unit() === "deg" ? v / DEG : v;
+}
+
+const kin = { fkFields: [], posFields: [], quatFields: [] };
+
+function angleSchema() {
+  return unit() === "deg"
+    ? { type: "number", minimum: -360, maximum: 360, description: "[deg]" }
+    : { type: "number", minimum: -2 * Math.PI, maximum: 2 * Math.PI, description: "[rad]" };
+}
+
+function buildKinematics() {
+  const root = $("#fk-joints");
+  root.textContent = "";
+  kin.fkFields = FK_DEFAULT_RAD.map((v, j) => {
+    const f = makeField(`q${j + 1}`, { ...angleSchema(), default: Number(fromRad(v).toFixed(4)) }, null, { label: `q${j + 1}` });
+    root.append(f.node);
+    return f;
+  });
+  const pos = $("#ik-pos");
+  const quat = $("#ik-quat");
+  kin.posFields = ["x", "y", "z"].map((a, i) => {
+    const f = makeField(`p_${a}`, { type: "number", minimum: -10, maximum: 10, description: "[m]", default: [0.3, 0.2, 0.4][i] }, null, { label: `position ${a}` });
+    pos.append(f.node);
+    return f;
+  });
+  pos.append(el("div"));
+  kin.quatFields = ["w", "x", "y", "z"].map((a, i) => {
+    const f = makeField(`quat_${a}`, { type: "number", minimum: -1, maximum: 1, default: [0, 1, 0, 0][i] }, null, { label: `quaternion ${a}` });
+    quat.append(f.node);
+    return f;
+  });
+  for (const r of document.querySelectorAll('input[name="unit"]')) {
+    r.addEventListener("change", () => {
+      const prev = r.value === "deg" ? "rad" : "deg";
+      const values = kin.fkFields.map((f) => Number(f.inputs[0].value));
+      const sch = angleSchema();
+      for (const [j, f] of kin.fkFields.entries()) {
+        Object.assign(f.schema, sch);
+        const v = values[j];
+        if (Number.isFinite(v)) f.set(Number((prev === "deg" ? v * DEG : v / DEG).toFixed(prev === "deg" ? 6 : 4)));
+        const hint = f.node.querySelector(".hint");
+        if (hint) hint.textContent = `range ${fmtNum(sch.minimum)} … ${fmtNum(sch.maximum)}`;
+        f.node.querySelector(".unit").textContent = `[${unit()}]`;
+      }
+      if (state.lastIk) renderIk(state.lastIk);
+    });
+  }
+  $("#fk-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    computeFk();
+  });
+  $("#ik-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    solveIk();
+  });
+  $("#fk-to-ik").addEventListener("click", () => {
+    if (!state.lastFk) {
+      notify("Compute a pose first.", "info", "No pose yet");
+      return;
+    }
+    state.lastFk.position.forEach((v, i) => kin.posFields[i].set(Number(v.toFixed(6))));
+    state.lastFk.quaternion_wxyz.forEach((v, i) => kin.quatFields[i].set(Number(v.toFixed(6))));
+    kin.posFields[0].focus();
+  });
+}
+
+function summaryError(box, fields) {
+  const r = readFields(fields);
+  box.hidden = r.ok;
+  if (!r.ok) {
+    box.textContent = "Fix the highlighted fields first.";
+    r.firstBad.focus();
+  }
+  return r;
+}
+
+function matrixTable(T) {
+  const t = el("table", { class: "matrix", "aria-label": "Homogeneous transform T_base_flange" });
+  for (const row of T) t.append(el("tr", {}, ...row.map((v) => el("td", { text: v.toFixed(5) }))));
+  return t;
+}
+
+async function computeFk() {
+  const r = summaryError($("#fk-summary"), kin.fkFields);
+  if (!r.ok) return;
+  const q = kin.fkFields.map((f) => toRad(r.values[f.name]));
+  const out = $("#fk-result");
+  try {
+    const res = await api.post("/api/fk", { q }, "Computing the pose");
+    state.lastFk = { ...res, q };
+    out.textContent = "";
+    const p = res.position;
+    const qu = res.quaternion_wxyz;
+    out.append(
+      el("dl", { class: "kv" },
+        el("dt", { text: "position [m]" }), el("dd", { "data-fk": "position", text: p.map((v) => v.toFixed(5)).join(", ") }),
+        el("dt", { text: "quaternion (w, x, y, z)" }), el("dd", { "data-fk": "quaternion", text: qu.map((v) => v.toFixed(5)).join(", ") })),
+      el("div", { class: "small muted", style: "margin-top:8px", text: "T_base_flange" }),
+      matrixTable(res.T),
+    );
+  } catch (err) {
+    out.textContent = "";
+    out.append(el("div", { class: "callout bad", text: err.message }));
+    reportError(err);
+    return;
+  }
+  singularityReport(q);
+}
+
+function angleText(v) {
+  return unit() === "deg" ? `${(v / DEG).toFixed(2)}°` : v.toFixed(4);
+}
+
+async function solveIk() {
+  const r = summaryError($("#ik-summary"), [...kin.posFields, ...kin.quatFields]);
+  if (!r.ok) return;
+  const position = kin.posFields.map((f) => r.values[f.name]);
+  const quaternion = kin.quatFields.map((f) => r.values[f.name]);
+  const nrm = Math.hypot(...quaternion);
+  if (nrm < 1e-9) {
+    const box = $("#ik-summary");
+    box.hidden = false;
+    box.textContent = "The quaternion must not be zero.";
+    kin.quatFields[0].showError("The quaternion is zero.");
+    kin.quatFields[0].focus();
+    return;
+  }
+  const body = { position, quaternion_wxyz: quaternion.map((v) => v / nrm) };
+  if (state.lastFk) body.q_ref = state.lastFk.q;
+  const out = $("#ik-result");
+  try {
+    const res = await api.post("/api/ik", body, "Solving the inverse kinematics");
+    state.lastIk = res;
+    renderIk(res);
+  } catch (err) {
+    out.textContent = "";
+    out.append(el("div", { class: "callout bad", text: err.message }));
+    reportError(err);
+  }
+}
+
+function branchLabels(s) {
+  const l = s.labels || s.branch || {};
+  return [l.shoulder ?? "—", l.wrist ?? "—", l.elbow ?? "—"];
+}
+
+function renderIk(res) {
+  const out = $("#ik-result");
+  out.textContent = "";
+  const sols = res.solutions || [];
+  const valid = sols.filter((s) => s.valid);
+  const nearestIdx = res.nearest && typeof res.nearest === "object" ? res.nearest.index : res.nearest;
+  if (!valid.length) {
+    out.append(el("div", { class: "callout bad", "data-ik": "unreachable", text: "Unreachable: none of the eight branches reaches this pose (it lies outside the workspace or beyond the joint limits)." }));
+  } else {
+    out.append(el("div", { class: "callout ok", "data-ik": "reachable", text: `${valid.length} of 8 branches reach this pose.` }));
+  }
+  const head = el("tr", {},
+    el("th", { scope: "col", text: "#" }),
+    el("th", { scope: "col", text: "Shoulder" }),
+    el("th", { scope: "col", text: "Wrist" }),
+    el("th", { scope: "col", text: "Elbow" }),
+    el("th", { scope: "col", text: "Valid" }),
+    ...[1, 2, 3, 4, 5, 6].map((j) => el("th", { scope: "col", class: "num", text: `q${j} ${unit() === "deg" ? "[°]" : "[rad]"}` })),
+    el("th", { scope: "col", text: "" }));
+  const body = el("tbody");
+  for (const s of sols) {
+    const [sh, wr, elb] = branchLabels(s);
+    const row = el("tr", { class: s.valid ? "" : "invalid", "data-branch": String(s.index) });
+    const use = el("button", { type: "button", class: "btn small", text: "Use", "aria-label": `Load solution ${s.index} into forward kinematics` });
+    use.addEventListener("click", () => {
+      s.q.forEach((v, j) => kin.fkFields[j].set(Number(fromRad(v).toFixed(unit() === "deg" ? 4 : 6))));
+      computeFk();
+    });
+    row.append(
+      el("td", { class: "mono" }, String(s.index), s.index === nearestIdx && s.valid ? el("span", { class: "nearest-tag", text: "nearest" }) : null),
+      el("td", { text: sh }), el("td", { text: wr }), el("td", { text: elb }),
+      el("td", { class: s.valid ? "valid-yes" : "valid-no", text: s.valid ? "valid" : "unreachable" }),
+      ...[0, 1, 2, 3, 4, 5].map((j) => el("td", { class: "num", text: s.valid && s.q ? angleText(s.q[j]) : "—" })),
+      el("td", {}, s.valid && s.q ? use : null),
+    );
+    body.append(row);
+  }
+  out.append(el("div", { class: "table-wrap" }, el("table", { class: "data ik-table" }, el("thead", {}, head), body)));
+}
+
+async function singularityReport(q) {
+  const out = $("#sing-result");
+  let s;
+  try {
+    s = await api.post("/api/singularity", { q }, "Computing the singularity report");
+  } catch (err) {
+    out.textContent = "";
+    out.append(el("div", { class: "callout bad", text: err.message }));
+    reportError(err);
+    return;
+  }
+  out.textContent = "";
+  const near = s.near || {};
+  const nearList = typeof near === "object" ? Object.entries(near).filter(([, v]) => v).map(([k]) => k) : near ? ["any"] : [];
+  const dl = el("dl", { class: "kv" });
+  const rows = [
+    ["det J", s.det, "m³"],
+    ["shoulder factor c2·a2 + c23·a3 + s234·d5", s.shoulder, "m"],
+    ["elbow factor sin q3", s.elbow, ""],
+    ["wrist factor sin q5", s.wrist, ""],
+    ["manipulability √det(JJᵀ)", s.manipulability, ""],
+    ["condition number", s.condition, ""],
+  ];
+  for (const [k, v, u] of rows) {
+    if (v === undefined) continue;
+    dl.append(el("dt", { text: k }), el("dd", { text: `${typeof v === "number" ? (Number.isFinite(v) ? v.toExponential(4) : "∞") : fmtMetric(v)}${u ? ` ${u}` : ""}` }));
+  }
+  out.append(dl);
+  if (nearList.length) {
+    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near a singularity: ${nearList.join(", ")}. Joint velocities grow without bound along the lost direction.` }));
+  } else {
+    out.append(el("div", { class: "callout ok", "data-sing": "regular", text: "Regular configuration: no singularity nearby." }));
+  }
+}
+
+// ---------------------------------------------------------------- scene
+
+async function loadSceneInfo() {
+  try {
+    state.scene = await api.get("/api/scene", "Locating the 3D scene");
+  } catch (err) {
+    state.scene = { enabled: false, error: err.message };
+  }
+  const s = state.scene;
+  const link = $("#scene-open");
+  if (s.enabled) {
+    s.href = s.url || `${location.protocol}//${location.hostname}:${s.port}`;
+    link.href = s.href;
+    link.hidden = false;
+  } else {
+    link.hidden = true;
+  }
+}
+
+async function ensureScene() {
+  if (!state.scene) await loadSceneInfo();
+  const wrap = $("#scene-frame-wrap");
+  if (wrap.querySelector("iframe")) return;
+  const s = state.scene;
+  if (!s.enabled) {
+    $("#scene-empty").textContent = s.error
+      ? `The 3D scene is not available: ${s.error}`
+      : "The 3D scene is turned off on this server (UR5_SCENE_ENABLED=false).";
+    return;
+  }
+  $("#scene-empty").remove();
+  wrap.append(el("iframe", { src: s.href, title: "UR5 3D scene (viser)", allow: "fullscreen" }));
+  $("#scene-note").textContent = hasPath("/api/scene/playback", "post") ? "Open a run and press “Play in 3D scene” to replay it here." : "";
+}
+
+// ---------------------------------------------------------------- start
+
+async function loadCatalog() {
+  try {
+    const [ctrls, scen] = await Promise.all([
+      api.get("/api/controllers", "Loading the controllers"),
+      api.get("/api/scenarios", "Loading the experiments").catch((err) => {
+        reportError(err);
+        return [];
+      }),
+    ]);
+    state.controllers = Array.isArray(ctrls) ? ctrls : ctrls.controllers || ctrls.items || [];
+    state.scenarios = Array.isArray(scen) ? scen : scen.scenarios || scen.items || [];
+  } catch (err) {
+    $("#catalog").textContent = "";
+    $("#catalog").append(el("p", { class: "callout bad", text: err.message }));
+    $("#presets").textContent = "";
+    reportError(err);
+    return;
+  }
+  renderCatalog();
+  renderPresets();
+  if (state.controllers.length && !state.controller) selectController(state.controllers.find((c) => familyOf(c) === "regulation")?.id || state.controllers[0].id);
+}
+
+async function main() {
+  initTabs();
+  buildKinematics();
+  $("#run-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    if (!state.controller) return;
+    const body = collectForm();
+    if (body) launch(body, controllerTitle(state.controller.id));
+  });
+  $("#reset-defaults").addEventListener("click", () => {
+    if (state.controller) selectController(state.controller.id, { focusForm: true });
+  });
+  $("#live-cancel").addEventListener("click", cancelRun);
+  $("#live-play").addEventListener("click", () => state.run && playInScene(state.run.id));
+  $("#runs-refresh").addEventListener("click", loadRuns);
+  $("#runs-prev").addEventListener("click", () => { state.runsOffset = Math.max(0, state.runsOffset - state.runsLimit); loadRuns(); });
+  $("#runs-next").addEventListener("click", () => { state.runsOffset += state.runsLimit; loadRuns(); });
+  $("#overlay-btn").addEventListener("click", overlay);
+  for (const sel of ["#overlay-signal", "#overlay-joint"]) {
+    $(sel).addEventListener("change", () => { if (!$("#overlay-plot").hidden) overlay(); });
+  }
+  let resizeTimer = null;
+  window.addEventListener("resize", () => {
+    clearTimeout(resizeTimer);
+    resizeTimer = setTimeout(() => redrawLivePlot(), 200);
+  });
+  checkHealth();
+  try {
+    state.openapi = await api.get("/openapi.json", "Reading the API description");
+  } catch {
+    state.openapi = null; // forms fall back to built-in bounds; the server still validates
+  }
+  await Promise.all([loadCatalog(), loadSceneInfo()]);
+  document.body.dataset.ready = "true";
+}
+
+window.addEventListener("DOMContentLoaded", () => {
+  main().catch((err) => notify(`The dashboard could not start: ${err.message}`));
+});

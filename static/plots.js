@@ -1,0 +1,176 @@
+// Plotly figures of a run: built once from what is known, then extended as samples stream in.
+
+export const JOINT_COLORS = ["#0f6b78", "#1d5fb8", "#7b4fb3", "#c2571a", "#5c8a1e", "#b3261e"];
+export const RUN_COLORS = ["#0f6b78", "#c2571a", "#1d5fb8", "#7b4fb3", "#5c8a1e", "#b3261e", "#8a6d00", "#444c56"];
+const AXES = ["x", "y", "z"];
+
+export const PLOTS = {
+  joints: { label: "Joint positions", needs: "q" },
+  errors: { label: "Errors", needs: "q" },
+  torques: { label: "Torques", needs: "tau" },
+  task: { label: "Task space", needs: "p" },
+};
+
+const FONT = { family: "system-ui, -apple-system, Segoe UI, Roboto, DejaVu Sans, sans-serif", size: 11, color: "#4a5564" };
+
+function col(rows, j) {
+  if (!rows) return [];
+  const out = new Array(rows.length);
+  for (let i = 0; i < rows.length; i++) out[i] = rows[i] ? rows[i][j] : null;
+  return out;
+}
+
+function norm(rows) {
+  if (!rows) return [];
+  return rows.map((r) => (r ? Math.hypot(...r) : null));
+}
+
+/** e = qd - q when the server did not send e. */
+export function errorRows(d) {
+  if (d.e && d.e.length) return d.e;
+  if (d.qd && d.q) return d.q.map((row, i) => row.map((x, j) => d.qd[i][j] - x));
+  return null;
+}
+
+export function taskErrorRows(d) {
+  if (!d.p || !d.p_d) return null;
+  return d.p.map((row, i) => row.map((x, j) => (d.p_d[i] ? d.p_d[i][j] - x : null)));
+}
+
+function axisName(prefix, k) {
+  return k === 0 ? prefix : `${prefix}${k + 1}`;
+}
+
+/** Traces of plot `kind` for data `d` (arrays of rows; t a vector). */
+export function tracesFor(kind, d) {
+  const t = d.t || [];
+  const traces = [];
+  if (kind === "joints") {
+    for (let j = 0; j < 6; j++) {
+      const xa = axisName("x", j);
+      const ya = axisName("y", j);
+      traces.push({
+        x: t, y: col(d.q, j), name: `q${j + 1}`, xaxis: xa, yaxis: ya, mode: "lines",
+        line: { color: JOINT_COLORS[j], width: 1.8 }, legendgroup: "q", showlegend: j === 0,
+        hovertemplate: `q${j + 1} = %{y:.4f} rad<br>t = %{x:.3f} s<extra></extra>`,
+      });
+      traces.push({
+        x: t, y: col(d.qd, j), name: `q_d${j + 1}`, xaxis: xa, yaxis: ya, mode: "lines",
+        line: { color: "#8892a0", width: 1.2, dash: "dash" }, legendgroup: "qd", showlegend: false,
+        hovertemplate: `desired q${j + 1} = %{y:.4f} rad<extra></extra>`,
+      });
+    }
+  } else if (kind === "errors") {
+    const e = errorRows(d);
+    for (let j = 0; j < 6; j++) {
+      traces.push({
+        x: t, y: col(e, j), name: `e${j + 1}`, mode: "lines", line: { color: JOINT_COLORS[j], width: 1.6 },
+        hovertemplate: `e${j + 1} = %{y:.3e} rad<extra></extra>`,
+      });
+    }
+  } else if (kind === "torques") {
+    for (let j = 0; j < 6; j++) {
+      traces.push({
+        x: t, y: col(d.tau, j), name: `τ${j + 1}`, mode: "lines", line: { color: JOINT_COLORS[j], width: 1.6 },
+        hovertemplate: `τ${j + 1} = %{y:.2f} N·m<extra></extra>`,
+      });
+    }
+  } else if (kind === "task") {
+    const pe = taskErrorRows(d);
+    for (let a = 0; a < 3; a++) {
+      traces.push({
+        x: t, y: col(d.p, a), name: `p_${AXES[a]}`, mode: "lines", xaxis: "x", yaxis: "y",
+        line: { color: JOINT_COLORS[a], width: 1.8 },
+        hovertemplate: `p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
+      });
+      traces.push({
+        x: t, y: col(d.p_d, a), name: `p_d,${AXES[a]}`, mode: "lines", xaxis: "x", yaxis: "y",
+        line: { color: JOINT_COLORS[a], width: 1.1, dash: "dash" }, showlegend: false,
+        hovertemplate: `desired p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
+      });
+    }
+    traces.push({
+      x: t, y: norm(pe), name: "‖p_d − p‖", mode: "lines", xaxis: "x2", yaxis: "y2",
+      line: { color: "#1c2430", width: 1.8 }, hovertemplate: "‖p_d − p‖ = %{y:.3e} m<extra></extra>",
+    });
+  }
+  return traces;
+}
+
+/** The same traces' new points for a chunk of samples (for Plotly.extendTraces). */
+export function extensionFor(kind, chunk) {
+  const traces = tracesFor(kind, chunk);
+  return { x: traces.map((tr) => tr.x), y: traces.map((tr) => tr.y), indices: traces.map((_, i) => i) };
+}
+
+function baseLayout() {
+  return {
+    font: FONT,
+    paper_bgcolor: "#ffffff",
+    plot_bgcolor: "#ffffff",
+    margin: { l: 56, r: 12, t: 28, b: 40 },
+    hovermode: "x unified",
+    legend: { orientation: "h", x: 0, y: 1.08, font: { size: 11 } },
+    uirevision: "keep",
+  };
+}
+
+function axis(title, extra = {}) {
+  return {
+    title: { text: title, font: { size: 11 } }, gridcolor: "#eceff3", zerolinecolor: "#c9cfd8",
+    linecolor: "#c9cfd8", ticks: "outside", tickcolor: "#c9cfd8", automargin: true, ...extra,
+  };
+}
+
+export function layoutFor(kind, narrow, duration) {
+  const L = baseLayout();
+  const xr = duration ? { range: [0, duration] } : {};
+  if (kind === "joints") {
+    const rows = narrow ? 6 : 3;
+    const cols = narrow ? 1 : 2;
+    L.grid = { rows, columns: cols, pattern: "independent", xgap: 0.12, ygap: narrow ? 0.32 : 0.22 };
+    L.annotations = [];
+    for (let j = 0; j < 6; j++) {
+      const xa = axisName("xaxis", j);
+      const ya = axisName("yaxis", j);
+      L[xa] = axis(j >= 6 - cols ? "t [s]" : "", xr);
+      L[ya] = axis(`q${j + 1} [rad]`);
+    }
+    L.legend = { orientation: "h", x: 0, y: 1.06 };
+    L.margin.t = 34;
+  } else if (kind === "errors") {
+    L.xaxis = axis("t [s]", xr);
+    L.yaxis = axis("e = q_d − q [rad]");
+  } else if (kind === "torques") {
+    L.xaxis = axis("t [s]", xr);
+    L.yaxis = axis("τ [N·m]");
+  } else if (kind === "task") {
+    L.grid = { rows: 2, columns: 1, pattern: "independent", ygap: 0.18 };
+    L.xaxis = axis("", xr);
+    L.yaxis = axis("p [m]");
+    L.xaxis2 = axis("t [s]", xr);
+    L.yaxis2 = axis("‖p_d − p‖ [m]");
+  }
+  return L;
+}
+
+export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
+
+/** Series of one signal for the overlay of several runs. */
+export function overlaySeries(signal, joint, d) {
+  const t = d.t || [];
+  if (signal === "q") return { t, y: col(d.q, joint), unit: `q${joint + 1} [rad]` };
+  if (signal === "e") return { t, y: col(errorRows(d), joint), unit: `e${joint + 1} [rad]` };
+  if (signal === "tau") return { t, y: col(d.tau, joint), unit: `τ${joint + 1} [N·m]` };
+  if (signal === "perr") return { t, y: norm(taskErrorRows(d)), unit: "‖p_d − p‖ [m]" };
+  return { t, y: norm(errorRows(d)), unit: "‖e‖ [rad]" };
+}
+
+export function overlayLayout(unit, narrow) {
+  const L = baseLayout();
+  L.xaxis = axis("t [s]");
+  L.yaxis = axis(unit, unit.startsWith("‖") ? { type: "log", exponentformat: "power" } : {});
+  L.legend = narrow ? { orientation: "h", x: 0, y: -0.2 } : { orientation: "v", x: 1.01, y: 1 };
+  if (!narrow) L.margin.r = 12;
+  return L;
+}
