@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Annotated
 
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 
 class Settings(BaseSettings):
@@ -26,7 +27,40 @@ class Settings(BaseSettings):
         "Default: the host the browser used, on scene_port.",
     )
     data_dir: Path = Field(Path("data"), description="Folder of the SQLite run store.")
+    static_dir: Path | None = Field(
+        None, description="Folder of the dashboard files (default: the checkout's static/)."
+    )
     log_level: str = Field("info", description="Log level (debug, info, warning, error).")
+    # -- REST API and run service (app/api, app/runs) -----------------------------------------
+    workers: int = Field(2, ge=1, le=32, description="Worker processes that execute runs.")
+    queue_size: int = Field(
+        16, ge=0, le=10_000, description="Runs that may wait for a worker; beyond: 429."
+    )
+    max_duration: float = Field(60.0, gt=0, le=3600, description="Longest run [s].")
+    max_samples: int = Field(
+        120_001, ge=10, le=10_000_000, description="Budget of output_rate x duration samples."
+    )
+    max_output_rate: float = Field(2000.0, gt=0, description="Highest run output rate [Hz].")
+    max_batch: int = Field(1000, ge=1, le=1_000_000, description="Longest batch request.")
+    max_body_bytes: int = Field(
+        1 << 20, ge=1024, description="Largest request body [bytes]; beyond: 413."
+    )
+    api_token: str | None = Field(
+        None, description="If set, creating or deleting runs needs 'Authorization: Bearer ...'."
+    )
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="Origins allowed by CORS (comma-separated)."
+    )
+    run_chunk_duration: float = Field(
+        0.25, gt=0, le=10, description="Simulated time per streamed chunk of samples [s]."
+    )
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _split_origins(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [o.strip() for o in value.split(",") if o.strip()]
+        return value
 
 
 @lru_cache

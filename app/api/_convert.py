@@ -1,0 +1,36 @@
+"""Array <-> JSON conversions shared by the routers (no numerics beyond representation)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+
+def nested(a: NDArray[Any]) -> Any:
+    """``a`` as nested lists; NaN becomes ``None`` (JSON null)."""
+    if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+        obj = a.astype(object)
+        obj[~np.isfinite(a)] = None
+        return obj.tolist()
+    return a.tolist()
+
+
+def quaternion_wxyz(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(..., 4, 4) poses -> (..., 4) unit quaternions w, x, y, z with w >= 0."""
+    R = T[..., :3, :3]
+    quat = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    quat *= np.where(quat[:, :1] < 0, -1.0, 1.0)
+    return quat.reshape(R.shape[:-2] + (4,))
+
+
+def pose_from_position_quaternion(
+    position: list[float], quaternion_wxyz: list[float]
+) -> NDArray[np.float64]:
+    """4x4 ``T`` from a position [m] and a (not necessarily unit) quaternion w, x, y, z."""
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(quaternion_wxyz, scalar_first=True).as_matrix()
+    T[:3, 3] = position
+    return T

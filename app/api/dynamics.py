@@ -1,0 +1,50 @@
+"""Dynamics: ``POST /api/dynamics`` {q, dq, ddq} -> M, C, g, tau (+ batch)."""
+
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter
+
+from ..deps import RobotDep, SettingsDep
+from ..schemas import (
+    DynamicsBatchRequest,
+    DynamicsBatchResponse,
+    DynamicsRequest,
+    DynamicsResponse,
+)
+from .kinematics import check_batch
+
+router = APIRouter(prefix="/api", tags=["dynamics"])
+
+
+# These are `async def` on purpose: they run on the event loop, one at a time, so the
+# Pinocchio workspace of `robot.dynamics` is never used by two threads at once.
+
+
+@router.post("/dynamics")
+async def dynamics(body: DynamicsRequest, robot: RobotDep) -> DynamicsResponse:
+    """M(q), C(q, dq), g(q) and tau = M ddq + C dq + g of the nominal UR5."""
+    q, dq, ddq = (np.asarray(v, dtype=np.float64) for v in (body.q, body.dq, body.ddq))
+    return DynamicsResponse(
+        M=robot.mass_matrix(q).tolist(),
+        C=robot.coriolis(q, dq).tolist(),
+        g=robot.gravity(q).tolist(),
+        tau=robot.inverse_dynamics(q, dq, ddq).tolist(),
+    )
+
+
+@router.post("/dynamics/batch")
+async def dynamics_batch(
+    body: DynamicsBatchRequest, robot: RobotDep, settings: SettingsDep
+) -> DynamicsBatchResponse:
+    """M, C, g, tau of a list of states (dq, ddq default to zero)."""
+    check_batch(len(body.q), settings)
+    q = np.asarray(body.q, dtype=np.float64)
+    dq = np.zeros_like(q) if body.dq is None else np.asarray(body.dq, dtype=np.float64)
+    ddq = np.zeros_like(q) if body.ddq is None else np.asarray(body.ddq, dtype=np.float64)
+    return DynamicsBatchResponse(
+        M=robot.mass_matrix(q).tolist(),
+        C=robot.coriolis(q, dq).tolist(),
+        g=robot.gravity(q).tolist(),
+        tau=robot.inverse_dynamics(q, dq, ddq).tolist(),
+    )

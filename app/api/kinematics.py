@@ -1,0 +1,183 @@
+"""Kinematics: ``POST /api/fk``, ``/api/ik``, ``/api/jacobian``, ``/api/singularity`` (+ batch).
+
+Routes translate JSON to arrays and back; :mod:`ur5core` computes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter
+
+from ..deps import RobotDep, SettingsDep
+from ..errors import FieldError
+from ..schemas import (
+    FKBatchRequest,
+    FKBatchResponse,
+    FKRequest,
+    FKResponse,
+    IKBatchRequest,
+    IKBatchResponse,
+    IKRequest,
+    IKResponse,
+    JacobianBatchResponse,
+    JacobianResponse,
+    JointsBatchRequest,
+    JointsRequest,
+)
+from ._convert import nested, pose_from_position_quaternion, quaternion_wxyz
+
+router = APIRouter(prefix="/api", tags=["kinematics"])
+
+
+def check_batch(n: int, settings: Any, field: str = "q") -> None:
+    if n > settings.max_batch:
+        raise FieldError(["body", field], f"at most {settings.max_batch} items per batch, got {n}")
+
+
+@router.post("/fk")
+async def forward_kinematics(body: FKRequest, robot: RobotDep) -> FKResponse:
+    """Flange pose ``T_base_flange``, its position and quaternion, and all DH frames."""
+    F = robot.frames(body.q)
+    T = F[-1]
+    return FKResponse(
+        T=T.tolist(),
+        position=T[:3, 3].tolist(),
+        quaternion_wxyz=quaternion_wxyz(T).tolist(),
+        frames=F.tolist(),
+    )
+
+
+@router.post("/fk/batch")
+async def forward_kinematics_batch(
+    body: FKBatchRequest, robot: RobotDep, settings: SettingsDep
+) -> FKBatchResponse:
+    """FK of a list of configurations (one vectorised call)."""
+    check_batch(len(body.q), settings)
+    q = np.asarray(body.q, dtype=np.float64)
+    F = robot.frames(q) if body.frames else None
+    T = F[:, -1] if F is not None else robot.fk(q)
+    return FKBatchResponse(
+        T=T.tolist(),
+        position=T[:, :3, 3].tolist(),
+        quaternion_wxyz=quaternion_wxyz(T).tolist(),
+        frames=None if F is None else F.tolist(),
+    )
+
+
+def _target_pose(body: IKRequest) -> np.ndarray:
+    if body.T is not None:
+        return np.asarray(body.T, dtype=np.float64)
+    assert body.position is not None and body.quaternion_wxyz is not None
+    if float(np.linalg.norm(body.quaternion_wxyz)) < 1e-9:
+        raise FieldError(["body", "quaternion_wxyz"], "the quaternion must not be zero")
+    return pose_from_position_quaternion(body.position, body.quaternion_wxyz)
+
+
+@router.post("/ik")
+async def inverse_kinematics(body: IKRequest, robot: RobotDep) -> IKResponse:
+    """The eight closed-form IK branches of a flange pose; slot k is always branch k.
+
+    Give ``T`` (4x4) or ``position`` + ``quaternion_wxyz``. ``nearest`` is the valid solution
+    closest to ``q_ref`` (2 pi aware, within limits) when ``q_ref`` is given. A pose out of
+    reach is not an error: every slot is then ``valid: false``.
+    """
+    from ur5core.ik import BRANCH_LABELS
+
+    T = _target_pose(body)
+    sol = robot.ik(T, q6_ref=body.q6_ref)
+    q, valid = np.asarray(sol.q), np.asarray(sol.valid)
+    solutions = [
+        {
+            "index": k,
+            "labels": {
+                "shoulder": BRANCH_LABELS[k].shoulder,
+                "wrist": BRANCH_LABELS[k].wrist,
+                "elbow": BRANCH_LABELS[k].elbow,
+                "text": BRANCH_LABELS[k].text,
+            },
+            "valid": bool(valid[k]),
+            "q": q[k].tolist() if valid[k] else None,
+        }
+        for k in range(8)
+    ]
+    nearest = nearest_index = None
+    if body.q_ref is not None and valid.any():
+        qn = np.asarray(robot.ik_nearest(T, body.q_ref))
+        if np.all(np.isfinite(qn)):
+            nearest = qn.tolist()
+            nearest_index = int(robot.branch(qn))
+    return IKResponse.model_validate(
+        {
+            "solutions": solutions,
+            "nearest": nearest,
+            "nearest_index": nearest_index,
+            "n_valid": int(valid.sum()),
+        }
+    )
+
+
+@router.post("/ik/batch")
+async def inverse_kinematics_batch(
+    body: IKBatchRequest, robot: RobotDep, settings: SettingsDep
+) -> IKBatchResponse:
+    """IK of a list of poses: q (n, 8, 6) with null where invalid, valid (n, 8)."""
+    check_batch(len(body.T), settings, "T")
+    T = np.asarray(body.T, dtype=np.float64)
+    sol = robot.ik(T, q6_ref=body.q6_ref)
+    nearest = None
+    if body.q_ref is not None:
+        nearest = nested(np.asarray(robot.ik_nearest(T, body.q_ref), dtype=np.float64))
+    return IKBatchResponse(
+        q=nested(np.asarray(sol.q, dtype=np.float64)),
+        valid=np.asarray(sol.valid).tolist(),
+        nearest=nearest,
+    )
+
+
+@router.post("/jacobian")
+async def jacobian(body: JointsRequest, robot: RobotDep) -> JacobianResponse:
+    """Geometric Jacobian of the flange origin, rows [v; w], base frame (6x6)."""
+    return JacobianResponse(J=robot.jacobian(body.q).tolist())
+
+
+@router.post("/jacobian/batch")
+async def jacobian_batch(
+    body: JointsBatchRequest, robot: RobotDep, settings: SettingsDep
+) -> JacobianBatchResponse:
+    """Jacobians of a list of configurations, (n, 6, 6)."""
+    check_batch(len(body.q), settings)
+    return JacobianBatchResponse(J=robot.jacobian(np.asarray(body.q)).tolist())
+
+
+@router.post("/singularity")
+async def singularity(body: JointsRequest, robot: RobotDep) -> dict[str, Any]:
+    """det J and its three factors (shoulder, elbow, wrist), manipulability, condition, near.
+
+    ``det J = s3 s5 a2 a3 (c2 a2 + c23 a3 + s234 d5)``.
+    """
+    return _jsonable(robot.singularity(body.q).to_dict())
+
+
+@router.post("/singularity/batch")
+async def singularity_batch(
+    body: JointsBatchRequest, robot: RobotDep, settings: SettingsDep
+) -> dict[str, Any]:
+    """Singularity reports of a list of configurations (each field a list)."""
+    check_batch(len(body.q), settings)
+    return _jsonable(robot.singularity(np.asarray(body.q)).to_dict())
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return nested(value)
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value

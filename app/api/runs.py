@@ -1,0 +1,166 @@
+"""Runs: launch (``POST /api/runs``), follow (SSE), list, fetch data (JSON, CSV), cancel/delete.
+
+The routes hand everything to ``app.state.runs`` (:class:`app.runs.service.RunService`);
+runs execute in worker processes, never on the event loop.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import AsyncIterator
+from typing import Annotated, Any
+
+import numpy as np
+from fastapi import APIRouter, Depends, Header, Path, Query, Response
+from fastapi.responses import JSONResponse
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+
+from ..deps import RequireToken, RunsDep
+from ..errors import NotFoundError
+from ..schemas import RunAccepted, RunRequest
+from ._convert import nested
+
+router = APIRouter(prefix="/api/runs", tags=["runs"])
+
+RunId = Annotated[str, Path(min_length=1, max_length=64, description="the run's id")]
+
+#: Column order of the CSV (then any other signal, alphabetically).
+SIGNAL_ORDER = ("t", "q", "dq", "tau", "qd", "dqd", "ddqd", "e", "de", "p", "p_d", "e_p")
+
+
+def _existing(run_id: RunId, runs: RunsDep) -> str:
+    if not runs.exists(run_id):
+        raise NotFoundError(f"no run {run_id!r}")
+    return run_id
+
+
+ExistingRun = Annotated[str, Depends(_existing)]
+
+
+@router.post(
+    "",
+    status_code=202,
+    dependencies=[RequireToken],
+    responses={
+        202: {"model": RunAccepted, "description": "queued; follow it at urls.events"},
+        422: {"description": "a field is invalid (detail[].loc names it)"},
+        429: {"description": "the queue is full; retry after Retry-After seconds"},
+    },
+)
+def create_run(body: RunRequest, runs: RunsDep) -> JSONResponse:
+    """Launch a run: a scenario of the report (``{"scenario": "4.1.2"}``, other fields
+    override it) or a controller by id with its parameters, validated against the
+    controller's schema. Answers 202 with the run's id, status and URLs."""
+    view = runs.submit(body, source="api")
+    return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
+
+
+@router.get("")
+def list_runs(
+    runs: RunsDep,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> dict[str, Any]:
+    """The history, newest first: ``{"items": [...], "total", "limit", "offset"}``."""
+    return runs.list(limit, offset)
+
+
+@router.get("/{run_id}")
+def get_run(run_id: ExistingRun, runs: RunsDep) -> dict[str, Any]:
+    """Status (queued, running, completed, diverged, cancelled, interrupted, failed),
+    progress, request, config, metrics, info (e.g. the ILC convergence bound), events."""
+    view = runs.get(run_id)
+    if view is None:
+        raise NotFoundError(f"no run {run_id!r}")
+    return view
+
+
+def _arrays(run_id: str, runs: Any) -> dict[str, np.ndarray]:
+    arrays = runs.data(run_id)
+    if arrays is None:
+        raise NotFoundError(f"no run {run_id!r}")
+    order = [n for n in SIGNAL_ORDER if n in arrays]
+    order += sorted(n for n in arrays if n not in SIGNAL_ORDER)
+    return {n: np.asarray(arrays[n]) for n in order}
+
+
+@router.get("/{run_id}/data")
+def run_data(run_id: ExistingRun, runs: RunsDep) -> JSONResponse:
+    """Every signal as JSON arrays: ``t`` (N,), ``q``, ``dq``, ``tau``, ``qd``, ``dqd``, ``e``
+    (N, 6), ``p``, ``p_d`` (N, 3), ... (the samples so far while the run is in flight)."""
+    arrays = _arrays(run_id, runs)
+    return JSONResponse({n: nested(a) for n, a in arrays.items()})
+
+
+def csv_columns(name: str, a: np.ndarray) -> list[str]:
+    """Column names of one signal: ``t``; ``q1..q6``; ``p_x, p_y, p_z``; ``M_1_1``..."""
+    if a.ndim == 1:
+        return [name]
+    shape = a.shape[1:]
+    if len(shape) == 1:
+        if shape[0] == 3 and name.startswith("p"):
+            return [f"{name}_{c}" for c in "xyz"]
+        return [f"{name}{i + 1}" for i in range(shape[0])]
+    return [name + "_" + "_".join(str(i + 1) for i in idx) for idx in np.ndindex(*shape)]
+
+
+@router.get("/{run_id}/data.csv", response_class=Response)
+def run_data_csv(run_id: ExistingRun, runs: RunsDep) -> Response:
+    """The same signals as CSV: one column per component, with a header row."""
+    arrays = _arrays(run_id, runs)
+    header: list[str] = []
+    columns = []
+    for name, a in arrays.items():
+        header += csv_columns(name, a)
+        columns.append(a.reshape(a.shape[0], -1).astype(np.float64))
+    buf = io.StringIO()
+    if columns:
+        np.savetxt(
+            buf,
+            np.hstack(columns),
+            delimiter=",",
+            fmt="%.12g",
+            header=",".join(header),
+            comments="",
+        )
+    return Response(
+        buf.getvalue(),
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="run-{run_id}.csv"'},
+    )
+
+
+@router.get("/{run_id}/events", response_class=EventSourceResponse)
+async def run_events(
+    run_id: ExistingRun,
+    runs: RunsDep,
+    last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0)] = None,
+    after: Annotated[int | None, Query(ge=0, description="same as Last-Event-ID")] = None,
+) -> AsyncIterator[ServerSentEvent]:
+    """Server-sent events: ``progress`` ({status, progress, t}), ``samples`` ({start_index,
+    n, t, q, ...} as they are computed), then ``done`` ({status, metrics, info}) or
+    ``error``. Ids count from 1; a late client gets what it missed first, and
+    ``Last-Event-ID`` (or ``?after=``) resumes after that id."""
+    start = last_event_id if last_event_id is not None else (after or 0)
+    async for event in runs.stream(run_id, start):
+        yield ServerSentEvent(raw_data=event.raw, event=event.name, id=str(event.id))
+
+
+@router.delete(
+    "/{run_id}",
+    dependencies=[RequireToken],
+    status_code=204,
+    responses={
+        202: {"description": "the run was queued or running: it is being cancelled"},
+        204: {"description": "the finished run was deleted"},
+    },
+)
+def delete_run(run_id: ExistingRun, runs: RunsDep) -> Response:
+    """Cancel a queued or running run (202 with its status), or delete a finished one (204)."""
+    if runs.is_active(run_id):
+        view = runs.cancel(run_id)
+        return JSONResponse(view, status_code=202)
+    if not runs.delete(run_id):
+        # It finished between the two calls: it is in the store now.
+        runs.delete(run_id)
+    return Response(status_code=204)

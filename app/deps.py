@@ -1,0 +1,58 @@
+"""Dependencies of the routes, as ``Annotated[..., Depends()]`` aliases."""
+
+from __future__ import annotations
+
+import secrets
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+import ur5core
+
+from .config import Settings
+from .runs.service import RunService
+
+__all__ = ["RequireToken", "RobotDep", "RunsDep", "SettingsDep"]
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings  # type: ignore[no-any-return]
+
+
+def get_robot(request: Request) -> ur5core.UR5:
+    return request.app.state.robot  # type: ignore[no-any-return]
+
+
+def get_runs(request: Request) -> RunService:
+    runs = getattr(request.app.state, "runs", None)
+    if runs is None:  # only outside the lifespan (an app that was never started)
+        raise HTTPException(503, "the run service is not running")
+    return runs  # type: ignore[no-any-return]
+
+
+_bearer = HTTPBearer(auto_error=False, description="Needed only when UR5_API_TOKEN is set.")
+
+
+def require_token(
+    request: Request,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> None:
+    """Endpoints that create or delete: ``Authorization: Bearer <UR5_API_TOKEN>`` if set."""
+    token = request.app.state.settings.api_token
+    if not token:
+        return
+    if credentials is None or credentials.scheme.lower() != "bearer":
+        raise HTTPException(
+            401,
+            "this endpoint needs 'Authorization: Bearer <token>'",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+    if not secrets.compare_digest(credentials.credentials.encode(), token.encode()):
+        raise HTTPException(403, "invalid token")
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+RobotDep = Annotated[ur5core.UR5, Depends(get_robot)]
+RunsDep = Annotated[RunService, Depends(get_runs)]
+RequireToken = Depends(require_token)

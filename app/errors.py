@@ -1,0 +1,127 @@
+"""Exception handlers: library errors become 4xx, nothing leaks a traceback.
+
+Every error body has FastAPI's shape, ``{"detail": ...}``; a 422 lists
+``{"loc": [...], "msg": ..., "type": ...}`` items whose ``loc`` names the field.
+"""
+
+from __future__ import annotations
+
+import logging
+import uuid
+from collections.abc import Sequence
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from ur5core.errors import UnknownNameError, UR5Error
+
+log = logging.getLogger("ur5studio.api")
+
+__all__ = ["FieldError", "NotFoundError", "QueueFullError", "install_exception_handlers"]
+
+
+class FieldError(ValueError):
+    """Bad value of request field(s): answered 422, each item's ``loc`` naming the field.
+
+    ``FieldError(loc, msg)`` for one field; ``FieldError.from_errors(items)`` for several
+    (e.g. a pydantic ``ValidationError`` raised for an in-process caller).
+    """
+
+    def __init__(self, loc: Sequence[str | int], msg: str, kind: str = "value_error") -> None:
+        self.details: list[dict[str, object]] = [{"loc": list(loc), "msg": msg, "type": kind}]
+        super().__init__(self._text())
+
+    @classmethod
+    def from_errors(cls, errors: Sequence[dict[str, object]]) -> FieldError:
+        items = _jsonable_errors(errors)
+        if not items:
+            items = [{"loc": ["body"], "msg": "invalid", "type": "value_error"}]
+        err = cls(items[0]["loc"], str(items[0]["msg"]))  # type: ignore[arg-type]
+        err.details = items
+        err.args = (err._text(),)
+        return err
+
+    @property
+    def loc(self) -> list[str | int]:
+        return self.details[0]["loc"]  # type: ignore[return-value]
+
+    def _text(self) -> str:
+        return "; ".join(
+            f"{'.'.join(str(p) for p in d['loc'])}: {d['msg']}"  # type: ignore[attr-defined]
+            for d in self.details
+        )
+
+    def to_detail(self) -> list[dict[str, object]]:
+        return self.details
+
+
+class NotFoundError(LookupError):
+    """An unknown id (run, controller, scenario): answered 404."""
+
+
+class QueueFullError(RuntimeError):
+    """The run queue is full: answered 429 with ``Retry-After``."""
+
+    def __init__(self, msg: str, retry_after: int = 2) -> None:
+        super().__init__(msg)
+        self.retry_after = retry_after
+
+
+def _jsonable_errors(errors: Sequence[dict[str, object]]) -> list[dict[str, object]]:
+    # Pydantic puts the raw input and exception objects in "input"/"ctx"; keep them short and
+    # JSON-safe (a NaN input would otherwise break the JSON encoder).
+    out = []
+    for e in errors:
+        item: dict[str, object] = {
+            "loc": list(e.get("loc", ())),  # type: ignore[call-overload]
+            "msg": str(e.get("msg", "")),
+            "type": str(e.get("type", "value_error")),
+        }
+        out.append(item)
+    return out
+
+
+def install_exception_handlers(app: FastAPI) -> None:
+    """Register the handlers on ``app``."""
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        return JSONResponse({"detail": _jsonable_errors(exc.errors())}, status_code=422)
+
+    @app.exception_handler(FieldError)
+    async def _field(request: Request, exc: FieldError) -> JSONResponse:
+        return JSONResponse({"detail": exc.to_detail()}, status_code=422)
+
+    @app.exception_handler(NotFoundError)
+    async def _not_found(request: Request, exc: NotFoundError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=404)
+
+    @app.exception_handler(QueueFullError)
+    async def _queue_full(request: Request, exc: QueueFullError) -> JSONResponse:
+        return JSONResponse(
+            {"detail": str(exc)},
+            status_code=429,
+            headers={"Retry-After": str(exc.retry_after)},
+        )
+
+    @app.exception_handler(UR5Error)
+    async def _ur5(request: Request, exc: UR5Error) -> JSONResponse:
+        if isinstance(exc, UnknownNameError):
+            return JSONResponse({"detail": str(exc)}, status_code=404)
+        detail = [{"loc": ["body"], "msg": str(exc), "type": type(exc).__name__}]
+        return JSONResponse({"detail": detail}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return JSONResponse(
+            {"detail": exc.detail}, status_code=exc.status_code, headers=exc.headers
+        )
+
+    @app.exception_handler(Exception)
+    async def _internal(request: Request, exc: Exception) -> JSONResponse:
+        # A bug, not bad input: log it with an id the client can quote, leak nothing.
+        error_id = uuid.uuid4().hex[:12]
+        log.exception("internal error %s on %s %s", error_id, request.method, request.url.path)
+        return JSONResponse({"detail": "internal error", "error_id": error_id}, status_code=500)

@@ -1,0 +1,1 @@
+"""The run service: queue, worker processes, SQLite store, event streaming."""

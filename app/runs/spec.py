@@ -1,0 +1,245 @@
+"""From a ``POST /api/runs`` body to a :class:`ur5core.simulation.Simulation`, and back.
+
+:func:`normalize` runs in the service (validation: a 422 naming the field, before anything is
+queued); :func:`build_simulation` runs the same translation in the worker process from the
+JSON-able spec it returns. Routes translate, ur5core computes: nothing here integrates.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import FieldError
+
+if TYPE_CHECKING:
+    from ..config import Settings
+    from ..schemas import PlantVariation, RunRequest
+
+__all__ = ["build_simulation", "check_params", "normalize", "result_payload", "warm_up"]
+
+_TYPES = {"number": (int, float), "integer": (int, float), "boolean": (bool,)}
+
+
+def check_value(schema: dict[str, Any], value: Any, loc: list[str | int]) -> None:
+    """``value`` against a parameter's JSON schema (the subset ur5core emits)."""
+    kind = schema.get("type")
+    if kind == "array":
+        if not isinstance(value, list):
+            raise FieldError(loc, "must be a list of numbers", "type_error")
+        lo, hi = schema.get("minItems"), schema.get("maxItems")
+        if (lo is not None and len(value) < lo) or (hi is not None and len(value) > hi):
+            n = lo if lo == hi else f"{lo}..{hi}"
+            raise FieldError(loc, f"must have {n} items, got {len(value)}", "value_error")
+        for i, item in enumerate(value):
+            check_value(schema.get("items", {}), item, [*loc, i])
+        return
+    if kind in ("number", "integer"):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise FieldError(loc, f"must be a {kind}", "type_error")
+        if not math.isfinite(value):
+            raise FieldError(loc, "must be finite", "value_error")
+        if kind == "integer" and float(value) != int(value):
+            raise FieldError(loc, "must be an integer", "type_error")
+        lo, hi = schema.get("minimum"), schema.get("maximum")
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            raise FieldError(loc, f"must lie in [{lo}, {hi}], got {value}", "value_error")
+        return
+    if kind == "boolean" and not isinstance(value, bool):
+        raise FieldError(loc, "must be a boolean", "type_error")
+    if "enum" in schema and value not in schema["enum"]:
+        raise FieldError(loc, f"must be one of {schema['enum']}", "value_error")
+
+
+def check_params(schema: dict[str, Any], params: dict[str, Any], loc: list[str | int]) -> None:
+    """Unknown names and out-of-bounds values raise :class:`FieldError` naming the field."""
+    props = schema.get("properties", {})
+    for name, value in params.items():
+        if name not in props:
+            raise FieldError(
+                [*loc, name],
+                f"unknown parameter {name!r}. Available: {sorted(props)}",
+                "extra_forbidden",
+            )
+        check_value(props[name], value, [*loc, name])
+
+
+def _variation(v: PlantVariation | None) -> dict[str, Any] | None:
+    return None if v is None else v.model_dump(exclude_none=True)
+
+
+def normalize(body: RunRequest, settings: Settings) -> dict[str, Any]:
+    """A JSON-able spec of the run, checked against the catalog and the service's limits."""
+    from ur5core import controllers, scenarios
+
+    spec: dict[str, Any] = {}
+    if body.scenario is not None:
+        if body.scenario not in scenarios.names():
+            raise FieldError(
+                ["body", "scenario"],
+                f"unknown scenario {body.scenario!r}. Available: {list(scenarios.names())}",
+            )
+        spec["scenario"] = body.scenario
+        controller_id = scenarios.get(body.scenario).controller
+        if body.controller is not None and body.controller != controller_id:
+            raise FieldError(["body", "controller"], "give either scenario or controller")
+    else:
+        assert body.controller is not None
+        if body.controller not in controllers.names():
+            raise FieldError(
+                ["body", "controller"],
+                f"unknown controller {body.controller!r}. Available: {list(controllers.names())}",
+            )
+        controller_id = body.controller
+    spec["controller"] = controller_id
+    info = controllers.describe(controller_id)
+    check_params(info.json_schema(), body.params, ["body", "params"])
+    spec["params"] = dict(body.params)
+
+    if body.duration is not None and body.duration > settings.max_duration:
+        raise FieldError(
+            ["body", "duration"], f"at most {settings.max_duration} s, got {body.duration}"
+        )
+    if body.output_rate is not None and body.output_rate > settings.max_output_rate:
+        raise FieldError(
+            ["body", "output_rate"],
+            f"at most {settings.max_output_rate} Hz, got {body.output_rate}",
+        )
+    if body.target is not None and len(body.target) not in (3, 6):
+        raise FieldError(["body", "target"], "a joint target has 6 values, a Cartesian target 3")
+    for name in ("duration", "q0", "dq0", "target", "output_rate", "control_rate"):
+        value = getattr(body, name)
+        if value is not None:
+            spec[name] = value
+    if body.torque_limits is not None:
+        spec["torque_limits"] = body.torque_limits
+    spec["plant"] = _variation(body.plant)
+    spec["model"] = _variation(body.model)
+
+    # The same translation the worker will do: anything ur5core refuses is a 422 now.
+    from ur5core.errors import UR5Error
+
+    try:
+        sim = build_simulation(spec)
+    except FieldError:
+        raise
+    except UR5Error as exc:
+        raise FieldError(["body"], str(exc), type(exc).__name__) from None
+    duration, rate = float(sim.duration), float(sim.output_rate)
+    if duration > settings.max_duration:
+        raise FieldError(["body", "duration"], f"at most {settings.max_duration} s")
+    if rate > settings.max_output_rate:
+        raise FieldError(["body", "output_rate"], f"at most {settings.max_output_rate} Hz")
+    if duration * rate + 1 > settings.max_samples:
+        raise FieldError(
+            ["body", "output_rate"],
+            f"output_rate x duration = {duration * rate:.0f} samples exceeds the budget of "
+            f"{settings.max_samples}; lower the rate or the duration",
+        )
+    spec["config"] = _config(sim)
+    return spec
+
+
+def _config(sim: Any) -> dict[str, Any]:
+    cfg = getattr(sim, "config", None)
+    if callable(cfg):
+        cfg = cfg()
+    if isinstance(cfg, dict):
+        return cfg
+    return {"duration": float(sim.duration), "output_rate": float(sim.output_rate)}
+
+
+def _params(variation: dict[str, Any] | None) -> Any:
+    from ur5core import UR5Params
+
+    params = UR5Params()
+    if not variation:
+        return params
+    scale = variation.get("scale")
+    if scale:
+        params = params.scaled(**scale)
+    payload = variation.get("payload")
+    if payload:
+        params = params.with_payload(payload["mass"], payload.get("com", (0.0, 0.0, 0.0)))
+    return params
+
+
+def build_simulation(spec: dict[str, Any]) -> Any:
+    """The :class:`ur5core.simulation.Simulation` of a normalised spec."""
+    from ur5core.simulation import Simulation
+
+    import ur5core
+    from ur5core import controllers, scenarios
+
+    sim_kwargs: dict[str, Any] = {}
+    for name in ("duration", "q0", "dq0", "output_rate", "control_rate", "torque_limits"):
+        if spec.get(name) is not None:
+            sim_kwargs[name] = spec[name]
+    if spec.get("target") is not None:
+        sim_kwargs["reference"] = np.asarray(spec["target"], dtype=np.float64)
+    if spec.get("plant"):
+        sim_kwargs["plant"] = _params(spec["plant"])
+    model = _params(spec["model"]) if spec.get("model") else None
+
+    if spec.get("scenario") is not None:
+        overrides = dict(sim_kwargs)
+        if spec.get("params"):
+            overrides["params"] = spec["params"]
+        if model is not None:
+            overrides["model"] = model
+        return scenarios.build(spec["scenario"], **overrides)
+    controller = controllers.make(spec["controller"], model=model, **spec.get("params", {}))
+    return Simulation(ur5core.UR5(), controller, **sim_kwargs)
+
+
+def result_payload(run: Any) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+    """The JSON-able summary and the arrays of a finished :class:`ur5core.Run`."""
+    d = run.to_dict() if hasattr(run, "to_dict") else {}
+    metrics = run.metrics.to_dict() if hasattr(run.metrics, "to_dict") else run.metrics
+    result = {
+        "status": str(getattr(run.status, "value", run.status)),
+        "reason": getattr(run, "reason", None),
+        "metrics": _plain(metrics),
+        "info": _plain(getattr(run, "info", None) or {}),
+        "config": _plain(getattr(run, "config", None) or d.get("config") or {}),
+        "events": _plain(getattr(run, "events", None) or d.get("events") or []),
+    }
+    arrays = {k: np.asarray(v) for k, v in run.arrays().items()}
+    return result, arrays
+
+
+def _plain(value: Any) -> Any:
+    """JSON-safe copy: numpy to Python, non-finite floats to None."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if hasattr(value, "to_dict"):
+        return _plain(value.to_dict())
+    if hasattr(value, "value") and isinstance(value.value, str):
+        return value.value
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def warm_up() -> None:
+    """Build the models and run a very short simulation (worker start-up)."""
+    import ur5core
+
+    robot = ur5core.UR5()
+    robot.mass_matrix(np.zeros(6))
+    from ur5core import controllers
+
+    if "pd_gravity" in controllers.names():
+        spec = {"controller": "pd_gravity", "params": {}, "duration": 0.05, "output_rate": 100.0}
+        sim = build_simulation(spec)
+        for _ in sim.chunks(chunk_duration=0.05):
+            pass

@@ -1,0 +1,343 @@
+"""Pydantic request and response models of the REST API (validation lives here).
+
+Every float is finite (``allow_inf_nan=False``) and bounded; arrays have exactly the length
+they must have (6 joints, 3-vectors, wxyz quaternions, 4x4 poses). Unknown fields are
+rejected so that a typo is a 422 naming the field instead of a silently ignored value.
+Units: SI and radians. Poses ``T_base_flange`` are 4x4 row-major nested lists.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+__all__ = [
+    "MAX_ACCELERATION",
+    "MAX_ANGLE",
+    "MAX_VELOCITY",
+    "DynamicsBatchRequest",
+    "DynamicsRequest",
+    "DynamicsResponse",
+    "FKBatchRequest",
+    "FKBatchResponse",
+    "FKRequest",
+    "FKResponse",
+    "IKBatchRequest",
+    "IKRequest",
+    "IKResponse",
+    "JointsBatchRequest",
+    "JointsRequest",
+    "PlantVariation",
+    "RunAccepted",
+    "RunRequest",
+]
+
+MAX_ANGLE = 100.0  # [rad], many turns; joint limits are +-2 pi
+MAX_VELOCITY = 1.0e3  # [rad/s]
+MAX_ACCELERATION = 1.0e5  # [rad/s^2]
+MAX_LENGTH = 100.0  # [m]
+MAX_BATCH = 10_000  # hard bound of the schemas; Settings.max_batch is the configured one
+
+Q_EXAMPLE = [0.7853981633974483, -1.5707963267948966, 1.5707963267948966, 0.0, 1.2, 0.3]
+
+
+class Model(BaseModel):
+    """Base of every request model: finite floats only, no unknown fields."""
+
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid")
+
+
+def _vector(n: int, bound: float, what: str) -> Any:
+    item = Annotated[float, Field(ge=-bound, le=bound)]
+    return Annotated[
+        list[item],  # type: ignore[valid-type]
+        Field(min_length=n, max_length=n, description=f"{what}, exactly {n} values"),
+    ]
+
+
+Joints = _vector(6, MAX_ANGLE, "joint angles q1..q6 [rad]")
+Velocities = _vector(6, MAX_VELOCITY, "joint velocities [rad/s]")
+Accelerations = _vector(6, MAX_ACCELERATION, "joint accelerations [rad/s^2]")
+Position = _vector(3, MAX_LENGTH, "position x, y, z in the base frame [m]")
+Quaternion = _vector(4, 1.0e3, "unit quaternion w, x, y, z (normalised here)")
+_Row = Annotated[
+    list[Annotated[float, Field(ge=-MAX_LENGTH, le=MAX_LENGTH)]], Field(min_length=4, max_length=4)
+]
+Pose = Annotated[
+    list[_Row],
+    Field(min_length=4, max_length=4, description="4x4 homogeneous transform T_base_flange"),
+]
+
+T_EXAMPLE = [
+    [0.0, -1.0, 0.0, 0.1],
+    [-1.0, 0.0, 0.0, 0.4],
+    [0.0, 0.0, -1.0, 0.3],
+    [0.0, 0.0, 0.0, 1.0],
+]
+
+
+# -- kinematics -----------------------------------------------------------------------------
+
+
+class FKRequest(Model):
+    q: Joints
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"q": Q_EXAMPLE}]})
+
+
+class FKResponse(BaseModel):
+    T: list[list[float]] = Field(description="T_base_flange, 4x4")
+    position: list[float] = Field(description="flange origin in the base frame [m]")
+    quaternion_wxyz: list[float] = Field(description="flange orientation, unit quaternion")
+    frames: list[list[list[float]]] = Field(description="T_base_i of DH frames 0..6, 7x4x4")
+
+
+class FKBatchRequest(Model):
+    q: Annotated[list[Joints], Field(min_length=1, max_length=MAX_BATCH)]  # type: ignore[valid-type]
+    frames: bool = Field(False, description="Also return the 7 DH frames of each q.")
+
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [{"q": [Q_EXAMPLE, [0.0] * 6], "frames": False}]}
+    )
+
+
+class FKBatchResponse(BaseModel):
+    T: list[list[list[float]]]
+    position: list[list[float]]
+    quaternion_wxyz: list[list[float]]
+    frames: list[list[list[list[float]]]] | None = None
+
+
+class IKRequest(Model):
+    """A target flange pose: either ``T`` or ``position`` + ``quaternion_wxyz``."""
+
+    T: Pose | None = None
+    position: Position | None = None  # type: ignore[valid-type]
+    quaternion_wxyz: Quaternion | None = None  # type: ignore[valid-type]
+    q_ref: Joints | None = Field(  # type: ignore[valid-type]
+        None, description="If given, 'nearest' is the valid solution closest to it."
+    )
+    q6_ref: float = Field(
+        0.0, ge=-MAX_ANGLE, le=MAX_ANGLE, description="q6 used at a wrist singularity [rad]."
+    )
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"T": T_EXAMPLE, "q_ref": Q_EXAMPLE},
+                {"position": [0.1, 0.4, 0.3], "quaternion_wxyz": [0.0, 0.7071068, -0.7071068, 0.0]},
+            ]
+        }
+    )
+
+    @model_validator(mode="after")
+    def _one_pose(self) -> IKRequest:
+        has_t = self.T is not None
+        has_pq = self.position is not None or self.quaternion_wxyz is not None
+        if has_t == has_pq:
+            raise ValueError("give either T or position + quaternion_wxyz")
+        if has_pq and (self.position is None or self.quaternion_wxyz is None):
+            raise ValueError("position and quaternion_wxyz go together")
+        return self
+
+
+class BranchLabels(BaseModel):
+    shoulder: str
+    wrist: str
+    elbow: str
+    text: str
+
+
+class IKSolution(BaseModel):
+    index: int = Field(description="branch index 4*[shoulder<0] + 2*[s5<0] + [s3<0]")
+    labels: BranchLabels
+    valid: bool
+    q: list[float] | None = Field(description="joint angles [rad]; null when invalid")
+
+
+class IKResponse(BaseModel):
+    solutions: list[IKSolution] = Field(description="the eight branches, slot k is branch k")
+    nearest: list[float] | None = Field(
+        None, description="valid solution closest to q_ref (null without q_ref or none valid)"
+    )
+    nearest_index: int | None = None
+    n_valid: int
+
+
+class IKBatchRequest(Model):
+    T: Annotated[list[Pose], Field(min_length=1, max_length=MAX_BATCH)]  # type: ignore[valid-type]
+    q_ref: Joints | None = None  # type: ignore[valid-type]
+    q6_ref: float = Field(0.0, ge=-MAX_ANGLE, le=MAX_ANGLE)
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"T": [T_EXAMPLE]}]})
+
+
+class IKBatchResponse(BaseModel):
+    q: list[list[list[float | None]]] = Field(description="(n, 8, 6), null where invalid")
+    valid: list[list[bool]] = Field(description="(n, 8)")
+    nearest: list[list[float | None]] | None = None
+
+
+class JointsRequest(Model):
+    q: Joints
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"q": Q_EXAMPLE}]})
+
+
+class JointsBatchRequest(Model):
+    q: Annotated[list[Joints], Field(min_length=1, max_length=MAX_BATCH)]  # type: ignore[valid-type]
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"q": [Q_EXAMPLE]}]})
+
+
+class JacobianResponse(BaseModel):
+    J: list[list[float]] = Field(description="6x6 geometric Jacobian, rows [v; w], base frame")
+
+
+class JacobianBatchResponse(BaseModel):
+    J: list[list[list[float]]]
+
+
+# -- dynamics -------------------------------------------------------------------------------
+
+
+class DynamicsRequest(Model):
+    q: Joints
+    dq: Velocities = Field(default_factory=lambda: [0.0] * 6)  # type: ignore[valid-type]
+    ddq: Accelerations = Field(default_factory=lambda: [0.0] * 6)  # type: ignore[valid-type]
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [{"q": Q_EXAMPLE, "dq": [0.1] * 6, "ddq": [0.0, 0.5, 0.0, 0.0, 0.0, 0.0]}]
+        }
+    )
+
+
+class DynamicsResponse(BaseModel):
+    M: list[list[float]] = Field(description="joint-space inertia M(q), 6x6 [kg m^2]")
+    C: list[list[float]] = Field(description="Coriolis matrix C(q, dq), 6x6")
+    g: list[float] = Field(description="gravity torque g(q) [N m]")
+    tau: list[float] = Field(description="inverse dynamics M ddq + C dq + g [N m]")
+
+
+class DynamicsBatchRequest(Model):
+    q: Annotated[list[Joints], Field(min_length=1, max_length=MAX_BATCH)]  # type: ignore[valid-type]
+    dq: Annotated[list[Velocities], Field(min_length=1, max_length=MAX_BATCH)] | None = None  # type: ignore[valid-type]
+    ddq: Annotated[list[Accelerations], Field(min_length=1, max_length=MAX_BATCH)] | None = None  # type: ignore[valid-type]
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"q": [Q_EXAMPLE, [0.0] * 6]}]})
+
+    @model_validator(mode="after")
+    def _same_length(self) -> DynamicsBatchRequest:
+        for name in ("dq", "ddq"):
+            value = getattr(self, name)
+            if value is not None and len(value) != len(self.q):
+                raise ValueError(f"{name} must have as many rows as q ({len(self.q)})")
+        return self
+
+
+class DynamicsBatchResponse(BaseModel):
+    M: list[list[list[float]]]
+    C: list[list[list[float]]]
+    g: list[list[float]]
+    tau: list[list[float]]
+
+
+# -- runs -----------------------------------------------------------------------------------
+
+Factor = Annotated[float, Field(gt=0.0, le=100.0)]
+
+
+class Payload(Model):
+    mass: float = Field(ge=0.0, le=50.0, description="payload mass [kg]")
+    com: Position = Field(  # type: ignore[valid-type]
+        default_factory=lambda: [0.0, 0.0, 0.0],
+        description="payload centre of mass in the flange frame [m]",
+    )
+
+
+class Scale(Model):
+    """Relative parameter errors: one factor for all links, or six (one per link)."""
+
+    mass: Factor | Annotated[list[Factor], Field(min_length=6, max_length=6)] = 1.0
+    com: Factor | Annotated[list[Factor], Field(min_length=6, max_length=6)] = 1.0
+    inertia: Factor | Annotated[list[Factor], Field(min_length=6, max_length=6)] = 1.0
+
+
+class PlantVariation(Model):
+    """A variation of the nominal UR5: a payload on the flange and/or scaled parameters."""
+
+    payload: Payload | None = None
+    scale: Scale | None = None
+
+
+ParamValue = float | bool | list[float] | list[list[float]] | str
+
+RUN_EXAMPLES: list[dict[str, Any]] = [
+    {"scenario": "4.1.2"},
+    {
+        "controller": "pd_gravity",
+        "params": {"kp": 300.0, "kd": 20.0},
+        "duration": 5.0,
+        "q0": [0.0] * 6,
+        "target": [0.785, 1.571, 0.393, 1.047, 0.785, 0.628],
+        "plant": {"payload": {"mass": 1.0, "com": [0.0, 0.0, 0.05]}},
+        "output_rate": 200.0,
+    },
+    {"scenario": "4.2.3", "model": {"scale": {"mass": 1.1}}, "duration": 3.0},
+]
+
+
+class RunRequest(Model):
+    """A controller run: a scenario of the report (with overrides) or a controller by id."""
+
+    scenario: str | None = Field(
+        None, max_length=32, pattern=r"^[A-Za-z0-9_.\-]+$", description="e.g. '4.1.2'"
+    )
+    controller: str | None = Field(
+        None, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$", description="e.g. 'pd_gravity'"
+    )
+    params: dict[Annotated[str, Field(max_length=64)], ParamValue] = Field(
+        default_factory=dict,
+        max_length=64,
+        description="controller parameters, checked against its JSON schema",
+    )
+    duration: float | None = Field(None, gt=0.0, description="simulated time [s]")
+    q0: Joints | None = None  # type: ignore[valid-type]
+    dq0: Velocities | None = None  # type: ignore[valid-type]
+    target: list[Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]] | None = Field(
+        None,
+        min_length=3,
+        max_length=6,
+        description="joint target qd (6) or Cartesian target p_d (3) [rad or m]",
+    )
+    plant: PlantVariation | None = Field(None, description="the simulated arm's variation")
+    model: PlantVariation | None = Field(None, description="the controller's model error")
+    output_rate: float | None = Field(None, gt=0.0, description="samples per second [Hz]")
+    control_rate: float | None = Field(
+        None, gt=0.0, le=1.0e5, description="sampled control rate [Hz]; null: continuous"
+    )
+    torque_limits: bool | None = Field(None, description="saturate torques at tau_max")
+    label: str | None = Field(None, max_length=120, description="free text for the history")
+
+    model_config = ConfigDict(json_schema_extra={"examples": RUN_EXAMPLES})
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RunRequest:
+        if (self.scenario is None) == (self.controller is None):
+            raise ValueError("give either scenario or controller")
+        return self
+
+
+class RunUrls(BaseModel):
+    self: str
+    data: str
+    csv: str
+    events: str
+
+
+class RunAccepted(BaseModel):
+    id: str
+    status: Literal["queued", "running"]
+    urls: RunUrls
