@@ -46,12 +46,7 @@ _NDARRAY = np.ndarray
 _F64 = np.dtype(np.float64)
 _SHAPE6 = (6,)
 _isfinite = math.isfinite
-_crba = pin.crba
-_rnea = pin.rnea
-_aba = pin.aba
-_gravity = pin.computeGeneralizedGravity
-_nle = pin.nonLinearEffects
-_coriolis = pin.computeCoriolisMatrix
+_sum = sum
 
 F64 = NDArray[np.float64]
 
@@ -97,13 +92,55 @@ def build_model(params: UR5Params) -> pin.Model:
     return model
 
 
-def _fast(x: Any) -> bool:
-    """True for a finite float64 ndarray of shape (6,): the cheap path of the checks.
+def _returns_fresh_arrays() -> bool:
+    """Whether this Pinocchio's Python bindings return new arrays (not views of ``data``).
 
-    ``x @ x`` is NaN/inf whenever an entry is; an overflow (|x| > 1e154) merely falls back to
-    the full check, so the test is exact.
+    Pinocchio 3/4 copy their results into new numpy arrays; if a version returned views of
+    its workspace, every call below would need a ``.copy()``. Probed once at import.
     """
-    return type(x) is _NDARRAY and x.shape == _SHAPE6 and x.dtype is _F64 and _isfinite(x.dot(x))
+    model = pin.Model()
+    jid = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j")
+    model.appendBodyToJoint(jid, pin.Inertia.Random(), pin.SE3.Identity())
+    data = model.createData()
+    z, one = np.zeros(1), np.ones(1)
+    probes: list[Callable[[np.ndarray], np.ndarray]] = [
+        lambda x: pin.crba(model, data, x),
+        lambda x: pin.rnea(model, data, x, x, x),
+        lambda x: pin.aba(model, data, x, x, x),
+        lambda x: pin.computeGeneralizedGravity(model, data, x),
+        lambda x: pin.nonLinearEffects(model, data, x, x),
+        lambda x: pin.computeCoriolisMatrix(model, data, x, x),
+    ]
+    for fn in probes:
+        first = fn(one)
+        kept = np.array(first, copy=True)
+        fn(z)
+        if not np.array_equal(first, kept):
+            return False
+    return True
+
+
+def _copying(fn: Callable[..., F64]) -> Callable[..., F64]:
+    def wrapped(*args: Any) -> F64:
+        return np.array(fn(*args), copy=True)
+
+    return wrapped
+
+
+if _returns_fresh_arrays():
+    _crba, _rnea, _aba = pin.crba, pin.rnea, pin.aba
+    _gravity, _nle, _coriolis = (
+        pin.computeGeneralizedGravity,
+        pin.nonLinearEffects,
+        pin.computeCoriolisMatrix,
+    )
+else:  # pragma: no cover - depends on the installed Pinocchio
+    _crba, _rnea, _aba = _copying(pin.crba), _copying(pin.rnea), _copying(pin.aba)
+    _gravity, _nle, _coriolis = (
+        _copying(pin.computeGeneralizedGravity),
+        _copying(pin.nonLinearEffects),
+        _copying(pin.computeCoriolisMatrix),
+    )
 
 
 class RigidBodyModel:
@@ -142,11 +179,11 @@ class RigidBodyModel:
 
     def crba_unchecked(self, q: F64) -> F64:
         """(6, 6) symmetric M(q) (armature included); ``q`` trusted (6,) float64."""
-        return _crba(self.model, self.data, q).copy()
+        return _crba(self.model, self.data, q)
 
     def rnea_unchecked(self, q: F64, dq: F64, ddq: F64) -> F64:
         """(6,) inverse dynamics with friction; inputs trusted."""
-        tau = _rnea(self.model, self.data, q, dq, ddq).copy()
+        tau = _rnea(self.model, self.data, q, dq, ddq)
         if self._has_friction:
             tau += self._friction(dq)
         return tau
@@ -155,22 +192,22 @@ class RigidBodyModel:
         """(6,) forward dynamics with friction; inputs trusted."""
         if self._has_friction:
             tau = tau - self._friction(dq)
-        return _aba(self.model, self.data, q, dq, tau).copy()
+        return _aba(self.model, self.data, q, dq, tau)
 
     def gravity_unchecked(self, q: F64) -> F64:
         """(6,) g(q); ``q`` trusted."""
-        return _gravity(self.model, self.data, q).copy()
+        return _gravity(self.model, self.data, q)
 
     def nle_unchecked(self, q: F64, dq: F64) -> F64:
         """(6,) C(q, dq) dq + g(q) + friction; inputs trusted."""
-        n = _nle(self.model, self.data, q, dq).copy()
+        n = _nle(self.model, self.data, q, dq)
         if self._has_friction:
             n += self._friction(dq)
         return n
 
     def coriolis_unchecked(self, q: F64, dq: F64) -> F64:
         """(6, 6) Christoffel C(q, dq); inputs trusted."""
-        return _coriolis(self.model, self.data, q, dq).copy()
+        return _coriolis(self.model, self.data, q, dq)
 
     # -- batching helpers -------------------------------------------------------------------
 
@@ -213,10 +250,20 @@ class RigidBodyModel:
 
     # -- public, validated, batched ---------------------------------------------------------
 
+    # The fast paths take a (6,) float64 ndarray without copying or converting it. Finiteness
+    # is tested on one scalar: the sum of the entries is NaN or inf whenever an
+    # entry is; an overflow of finite huge entries only falls back to the full check, so the
+    # test is exact. See benchmarks/dynamics.py for the cost against the bare Pinocchio call.
+
     def mass_matrix(self, q: ArrayLike) -> F64:
         """Joint-space inertia M(q), symmetric positive definite, (..., 6, 6) [kg m^2]."""
-        if _fast(q):
-            return _crba(self.model, self.data, q).copy()
+        if (
+            type(q) is _NDARRAY
+            and q.dtype is _F64
+            and q.shape == _SHAPE6
+            and _isfinite(_sum(q.tolist()))
+        ):
+            return _crba(self.model, self.data, q)
         return self._batch1(_crba, q, (6, 6))
 
     def coriolis(self, q: ArrayLike, dq: ArrayLike) -> F64:
@@ -225,20 +272,44 @@ class RigidBodyModel:
         ``C[k, j] = sum_i c_ijk dq_i``, ``c_ijk = (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) / 2``
         (section 3.2). Friction is not part of C.
         """
-        if _fast(q) and _fast(dq):
-            return _coriolis(self.model, self.data, q, dq).copy()
+        if (
+            type(q) is _NDARRAY
+            and type(dq) is _NDARRAY
+            and q.dtype is _F64
+            and dq.dtype is _F64
+            and q.shape == _SHAPE6
+            and dq.shape == _SHAPE6
+            and _isfinite(_sum(q.tolist() + dq.tolist()))
+        ):
+            return _coriolis(self.model, self.data, q, dq)
         return self._batch2(_coriolis, ("q", "dq"), (6, 6), q, dq)
 
     def gravity(self, q: ArrayLike) -> F64:
         """Gravity torque g(q) = dV/dq, (..., 6) [N m]."""
-        if _fast(q):
-            return _gravity(self.model, self.data, q).copy()
+        if (
+            type(q) is _NDARRAY
+            and q.dtype is _F64
+            and q.shape == _SHAPE6
+            and _isfinite(_sum(q.tolist()))
+        ):
+            return _gravity(self.model, self.data, q)
         return self._batch1(_gravity, q, (6,))
 
     def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> F64:
         """``C(q, dq) dq + g(q) + tau_f(dq)``, (..., 6) [N m]."""
-        if _fast(q) and _fast(dq):
-            return self.nle_unchecked(q, dq)  # type: ignore[arg-type]
+        if (
+            type(q) is _NDARRAY
+            and type(dq) is _NDARRAY
+            and q.dtype is _F64
+            and dq.dtype is _F64
+            and q.shape == _SHAPE6
+            and dq.shape == _SHAPE6
+            and _isfinite(_sum(q.tolist() + dq.tolist()))
+        ):
+            n = _nle(self.model, self.data, q, dq)
+            if self._has_friction:
+                n += self._friction(dq)
+            return n
         n = self._batch2(_nle, ("q", "dq"), (6,), q, dq)
         if self._has_friction:
             n += self._friction(np.broadcast_to(as_joints(dq, "dq"), n.shape))
@@ -246,8 +317,22 @@ class RigidBodyModel:
 
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> F64:
         """``tau = M ddq + C dq + g + tau_f``, (..., 6) [N m] (Pinocchio's RNEA)."""
-        if _fast(q) and _fast(dq) and _fast(ddq):
-            return self.rnea_unchecked(q, dq, ddq)  # type: ignore[arg-type]
+        if (
+            type(q) is _NDARRAY
+            and type(dq) is _NDARRAY
+            and type(ddq) is _NDARRAY
+            and q.dtype is _F64
+            and dq.dtype is _F64
+            and ddq.dtype is _F64
+            and q.shape == _SHAPE6
+            and dq.shape == _SHAPE6
+            and ddq.shape == _SHAPE6
+            and _isfinite(_sum(q.tolist() + dq.tolist() + ddq.tolist()))
+        ):
+            tau = _rnea(self.model, self.data, q, dq, ddq)
+            if self._has_friction:
+                tau += self._friction(dq)
+            return tau
         tau = self._batch2(_rnea, ("q", "dq", "ddq"), (6,), q, dq, ddq)
         if self._has_friction:
             tau += self._friction(np.broadcast_to(as_joints(dq, "dq"), tau.shape))
@@ -255,8 +340,21 @@ class RigidBodyModel:
 
     def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> F64:
         """``ddq = M^-1 (tau - C dq - g - tau_f)``, (..., 6) [rad/s^2] (Pinocchio's ABA)."""
-        if _fast(q) and _fast(dq) and _fast(tau):
-            return self.aba_unchecked(q, dq, tau)  # type: ignore[arg-type]
+        if (
+            type(q) is _NDARRAY
+            and type(dq) is _NDARRAY
+            and type(tau) is _NDARRAY
+            and q.dtype is _F64
+            and dq.dtype is _F64
+            and tau.dtype is _F64
+            and q.shape == _SHAPE6
+            and dq.shape == _SHAPE6
+            and tau.shape == _SHAPE6
+            and _isfinite(_sum(q.tolist() + dq.tolist() + tau.tolist()))
+        ):
+            if self._has_friction:
+                tau = tau - self._friction(dq)
+            return _aba(self.model, self.data, q, dq, tau)
         if self._has_friction:
             shape, (qf, vf, tf) = self._batch_args(("q", "dq", "tau"), q, dq, tau)
             tf = tf - self._friction(vf)

@@ -384,26 +384,22 @@ def test_batches_broadcast_over_leading_axes(dyn, rng):
     [np.zeros(5), np.zeros((2, 7)), [0, 0, 0, np.nan, 0, 0], np.full(6, np.inf), "q", [[1, 2]]],
 )
 def test_bad_input_raises_ur5error(dyn, bad):
-    for call in (
-        lambda: dyn.mass_matrix(bad),
-        lambda: dyn.gravity(bad),
-        lambda: dyn.coriolis(bad, np.zeros(6)),
-        lambda: dyn.coriolis(np.zeros(6), bad),
-        lambda: dyn.inverse_dynamics(np.zeros(6), np.zeros(6), bad),
-        lambda: dyn.forward_dynamics(np.zeros(6), bad, np.zeros(6)),
-        lambda: dyn.nonlinear_effects(bad, np.zeros(6)),
-        lambda: dyn.kinetic_energy(bad, np.zeros(6)),
-        lambda: dyn.potential_energy(bad),
-        lambda: dyn.flange_pose(bad),
-    ):
-        with pytest.raises(ur5core.UR5Error):
-            call()
+    methods = {
+        "mass_matrix": 1, "gravity": 1, "potential_energy": 1, "flange_pose": 1,
+        "coriolis": 2, "nonlinear_effects": 2, "kinetic_energy": 2, "friction": 1,
+        "inverse_dynamics": 3, "forward_dynamics": 3,
+    }  # fmt: skip
+    for name, n_args in methods.items():
+        for pos in range(n_args):
+            args = [np.zeros(6)] * n_args
+            args[pos] = bad
+            with pytest.raises(ur5core.UR5Error):
+                getattr(dyn, name)(*args)
 
 
-@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")
 def test_huge_but_finite_input_is_accepted(dyn):
-    """The fast finiteness test (q . q) overflows here; the exact fallback accepts it."""
-    q = np.full(6, 1e200)
+    """The fast finiteness test (a sum) overflows here; the exact fallback accepts it."""
+    q = np.full(6, 1e308)
     assert np.all(np.isfinite(dyn.gravity(q)))
 
 
