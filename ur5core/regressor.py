@@ -17,10 +17,12 @@ friction torque, or use :func:`identify` with ``friction=True`` (an extension th
 viscous and Coulomb coefficients besides the 60).
 
 Base parameters: only ``n_b`` linear combinations of the 60 affect the torques. The report
-(section 3.4) found 26 under the simplifying assumption that the arm splits into two
-independent groups (base-shoulder-elbow and wrist) and the last joint's row vanishes; the
-exact count for the UR5 is 36, found here by QR decomposition with column pivoting of
-regressors stacked over random samples (no splitting, no assumption).
+(section 3.4) lists 26 (two of them repeated) under the simplifying assumption that the arm
+splits into two independent groups (base-shoulder-elbow and wrist) and that the last joint's
+row vanishes; the exact count for the UR5 is 36, found here by QR decomposition with column
+pivoting of regressors stacked over random samples (no splitting, no assumption). The
+coupling terms the report drops are real: e.g. ``Izz1`` regroups ``Iyy2 + Iyy3 + Iyy4`` and
+the wrist masses through ``a2``, ``a3``, ``d4``.
 """
 
 from __future__ import annotations

@@ -274,9 +274,12 @@ def test_energy_conserved_in_free_motion(dyn):
     )
     assert sol.success
     q, dq = sol.y[:6].T, sol.y[6:].T
-    E = dyn.kinetic_energy(q, dq) + dyn.potential_energy(q)
+    T = dyn.kinetic_energy(q, dq)
+    E = T + dyn.potential_energy(q)
     assert np.ptp(q[:, 1]) > 0.5  # the arm really moves (falls)
-    assert np.max(np.abs(E - E[0])) / np.max(np.abs(E)) < 1e-8
+    # relative to the energy exchanged between kinetic and potential (V has an arbitrary zero)
+    assert T.max() > 10.0
+    assert np.max(np.abs(E - E[0])) / T.max() < 1e-8
 
 
 # -- kinematics agreement -------------------------------------------------------------------
