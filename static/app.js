@@ -12,6 +12,7 @@ const FAMILIES = [
   { id: "cartesian", title: "Cartesian control", section: "4.3" },
 ];
 const LIVE = new Set(["queued", "running"]);
+const shortId = (id) => String(id).slice(0, 8);
 const NARROW = () => window.matchMedia("(max-width: 760px)").matches;
 
 const state = {
@@ -84,7 +85,6 @@ function initTabs() {
       ev.preventDefault();
     });
   }
-  showView(location.hash.slice(1) || "control", { push: false });
 }
 
 // ---------------------------------------------------------------- server status
@@ -284,14 +284,18 @@ function buildSimAndPlant() {
   sim.textContent = "";
   state.simFields = [];
   for (const name of ["duration", "output_rate"]) {
-    const sch = props[name] || defaultSimSchema()[name];
-    const s = resolveRef(sch);
-    if (name === "duration" && state.controller) {
-      const d = state.controller.default_duration ?? state.controller.duration;
-      if (typeof d === "number") s.default = d;
+    const s = { ...resolveRef(props[name] || defaultSimSchema()[name]) };
+    const opts = { label: name === "duration" ? "Duration" : "Output rate" };
+    if (s.default === undefined || s.default === null) {
+      // The server picks the default (the controller's own duration, its output rate).
+      const c = state.controller;
+      const d = name === "duration" ? (c?.default_duration ?? c?.duration) : (c?.default_output_rate ?? c?.output_rate);
+      s.default = null;
+      s.nullable = true;
+      opts.placeholder = typeof d === "number" ? `default ${fmtNum(d)}` : "server default";
     }
-    if (s.default === undefined || s.default === null) s.default = defaultSimSchema()[name].default;
-    const f = makeField(name, s, null, { label: name === "duration" ? "Duration" : "Output rate" });
+    if (!s.description) s.description = defaultSimSchema()[name].description;
+    const f = makeField(name, s, null, opts);
     state.simFields.push(f);
     sim.append(f.node);
   }
@@ -304,7 +308,12 @@ function buildSimAndPlant() {
     flattenObject(group, props[group], leaves);
     if (!leaves.length) continue;
     plant.append(el("div", { class: "field wide" }, el("div", { class: "label", text: GROUP_LABELS[group] })));
-    for (const [path, s] of leaves) {
+    for (const [path, s0] of leaves) {
+      const s = { ...s0 };
+      if (s.default === undefined || s.default === null) {
+        // Nominal plant: no payload, unscaled parameters.
+        s.default = /payload\.com$/.test(path) ? [0, 0, 0] : /payload\.mass$/.test(path) ? 0 : /scale\./.test(path) ? 1 : s.default;
+      }
       const f = makeField(path, s, null, { label: prettyPath(path).split(": ")[1] });
       f.group = group;
       state.plantFields.push(f);
@@ -376,7 +385,7 @@ function collectForm() {
   const params = {};
   for (const f of state.paramFields) params[f.name] = r.values[f.name];
   const body = { controller: state.controller.id, params };
-  for (const f of state.simFields) body[f.name] = r.values[f.name];
+  for (const f of state.simFields) if (r.values[f.name] !== undefined) body[f.name] = r.values[f.name];
   const { out, changed } = buildGroups(state.plantFields);
   for (const g of Object.keys(out)) if (changed[g]) body[g] = out[g];
   return body;
@@ -434,7 +443,7 @@ function controllerTitle(id) {
 }
 
 function runConfig(info) {
-  return info?.config || info?.request || {};
+  return { ...(info?.request || {}), ...(info?.config || {}) };
 }
 
 function runController(info) {
@@ -453,7 +462,7 @@ function setStatus(status) {
   chip.textContent = status || "—";
   const bar = $("#progress");
   bar.classList.toggle("done", status === "completed");
-  bar.classList.toggle("failed", ["diverged", "error", "cancelled", "interrupted"].includes(status));
+  bar.classList.toggle("failed", ["diverged", "error", "failed", "cancelled", "interrupted"].includes(status));
   $("#live-cancel").hidden = !LIVE.has(status);
   if (state.run) state.run.status = status;
 }
@@ -586,7 +595,7 @@ async function openRun(id, { label } = {}) {
   setProgress(0);
   state.run = { id, info: null, data: emptyData(), kind: state.run?.kind || "joints", progress: 0, drawn: 0 };
   const run = state.run;
-  $("#live-id").textContent = `#${id}`;
+  $("#live-id").textContent = `#${shortId(id)}`;
   $("#live-name").textContent = label || "";
   setStatus("queued");
   for (const [sel, ext] of [["#live-csv", "data.csv"], ["#live-json", "data"]]) {
@@ -711,7 +720,7 @@ async function finishRun(run, info) {
     }
   }
   renderMetrics($("#metrics"), info);
-  if (["diverged", "interrupted", "cancelled"].includes(info.status)) {
+  if (["diverged", "interrupted", "cancelled", "failed"].includes(info.status)) {
     const why = info.error || info.message || info.info?.reason || "";
     notify(`Run ${run.id} ended ${info.status}${why ? `: ${why}` : "."}`, "error", `Run ${info.status}`);
   }
@@ -882,12 +891,17 @@ function finalErrorSummary(info) {
   return typeof v === "number" ? v : null;
 }
 
+let runsSeq = 0;
+
 async function loadRuns() {
   const body = $("#runs-body");
+  const seq = ++runsSeq;
   let res;
   try {
     res = await api.get(`/api/runs?limit=${state.runsLimit}&offset=${state.runsOffset}`, "Loading the run history");
+    if (seq !== runsSeq) return; // a newer listing is on its way
   } catch (err) {
+    if (seq !== runsSeq) return;
     body.textContent = "";
     body.append(el("tr", {}, el("td", { colspan: "8", class: "muted", text: err.message })));
     reportError(err);
@@ -913,7 +927,7 @@ function runRow(r) {
   const ctrl = runController(r);
   const title = controllerTitle(ctrl);
   const scen = runConfig(r).scenario || r.scenario;
-  const label = `#${id} ${title}`;
+  const label = `#${shortId(id)} ${title}`;
   const tr = el("tr", { "data-run": String(id) });
   const box = el("input", { type: "checkbox", "aria-label": `Select run ${id} for the overlay` });
   box.checked = state.selected.has(id);
@@ -960,7 +974,7 @@ function runRow(r) {
   const fe = finalErrorSummary(r);
   tr.append(
     el("td", {}, box),
-    el("td", { class: "mono", text: `#${id}` }),
+    el("td", { class: "mono", title: String(id), text: `#${shortId(id)}` }),
     el("td", {}, el("span", { text: title }), scen ? el("span", { class: "muted small", text: ` · experiment ${scen}` }) : null),
     el("td", {}, el("span", { class: `chip ${r.status}`, text: r.status + (LIVE.has(r.status) && r.progress !== undefined ? ` ${Math.round(100 * r.progress)} %` : "") })),
     el("td", { class: "small", text: fmtDate(r.created_at ?? r.created) }),
@@ -997,7 +1011,7 @@ async function overlay() {
     }
     const s = overlaySeries(signal, joint, d);
     unit = s.unit;
-    const name = state.selected.get(id) || `#${id}`;
+    const name = state.selected.get(id) || `#${shortId(id)}`;
     traces.push({ x: s.t, y: s.y, name, mode: "lines", line: { color: RUN_COLORS[i % RUN_COLORS.length], width: 1.8 } });
     rows.push([name, info]);
   }
@@ -1200,7 +1214,7 @@ function renderIk(res) {
   out.textContent = "";
   const sols = res.solutions || [];
   const valid = sols.filter((s) => s.valid);
-  const nearestIdx = res.nearest && typeof res.nearest === "object" ? res.nearest.index : res.nearest;
+  const nearestIdx = res.nearest_index ?? (typeof res.nearest === "number" ? res.nearest : res.nearest?.index);
   if (!valid.length) {
     out.append(el("div", { class: "callout bad", "data-ik": "unreachable", text: "Unreachable: none of the eight branches reaches this pose (it lies outside the workspace or beyond the joint limits)." }));
   } else {
@@ -1225,7 +1239,7 @@ function renderIk(res) {
     });
     row.append(
       el("td", { class: "mono" }, String(s.index), s.index === nearestIdx && s.valid ? el("span", { class: "nearest-tag", text: "nearest" }) : null),
-      el("td", { text: sh }), el("td", { text: wr }), el("td", { text: elb }),
+      el("td", { class: "lbl", text: sh }), el("td", { class: "lbl", text: wr }), el("td", { class: "lbl", text: elb }),
       el("td", { class: s.valid ? "valid-yes" : "valid-no", text: s.valid ? "valid" : "unreachable" }),
       ...[0, 1, 2, 3, 4, 5].map((j) => el("td", { class: "num", text: s.valid && s.q ? angleText(s.q[j]) : "—" })),
       el("td", {}, s.valid && s.q ? use : null),
@@ -1260,7 +1274,7 @@ async function singularityReport(q) {
   ];
   for (const [k, v, u] of rows) {
     if (v === undefined) continue;
-    dl.append(el("dt", { text: k }), el("dd", { text: `${typeof v === "number" ? (Number.isFinite(v) ? v.toExponential(4) : "∞") : fmtMetric(v)}${u ? ` ${u}` : ""}` }));
+    dl.append(el("dt", { text: k }), el("dd", { text: `${typeof v === "number" ? (Number.isFinite(v) ? fmtNum(v) : "∞") : fmtMetric(v)}${u ? ` ${u}` : ""}` }));
   }
   out.append(dl);
   if (nearList.length) {
@@ -1363,6 +1377,7 @@ async function main() {
     state.openapi = null; // forms fall back to built-in bounds; the server still validates
   }
   await Promise.all([loadCatalog(), loadSceneInfo()]);
+  showView(location.hash.slice(1) || "control", { push: false });
   document.body.dataset.ready = "true";
 }
 

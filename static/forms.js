@@ -26,7 +26,8 @@ export function plainSchema(schema, root) {
   }
   if (Array.isArray(s.anyOf)) {
     const real = s.anyOf.find((x) => x && x.type !== "null");
-    if (real) s = { ...real, ...s, anyOf: undefined, nullable: true };
+    const nullable = s.anyOf.some((x) => x && x.type === "null");
+    if (real) s = { ...plainSchema(real, root), ...s, anyOf: undefined, nullable: nullable || s.nullable };
   }
   if (Array.isArray(s.type)) {
     const real = s.type.find((t) => t !== "null");
@@ -112,6 +113,8 @@ export function makeField(name, rawSchema, root, opts = {}) {
   const wrap = el("div", { class: "field", "data-field": name });
   let inputs = [];
   let kind = "number";
+  const optional = opts.optional ?? Boolean(s.nullable && (s.default === null || s.default === undefined));
+  const placeholder = opts.placeholder || (optional ? "default" : undefined);
 
   const itemSchema = s.type === "array" ? plainSchema(s.items || { type: "number" }, root) : null;
   const n = s.type === "array" ? s.maxItems || s.minItems || (Array.isArray(s.default) ? s.default.length : 6) : 0;
@@ -137,7 +140,7 @@ export function makeField(name, rawSchema, root, opts = {}) {
     kind = "array";
     wrap.classList.add("wide");
     const labels = componentLabels(n, name);
-    const vec = el("div", { class: "vec", style: `--n:${n}`, role: "group", "aria-labelledby": `${id}-lbl` });
+    const vec = el("div", { class: "vec", style: `--n:${n === 6 ? 3 : n}`, role: "group", "aria-labelledby": `${id}-lbl` });
     for (let i = 0; i < n; i++) {
       const inp = el("input", {
         type: "text",
@@ -145,6 +148,7 @@ export function makeField(name, rawSchema, root, opts = {}) {
         id: `${id}-${i}`,
         name: `${name}[${i}]`,
         autocomplete: "off",
+        placeholder,
         "aria-describedby": described,
       });
       inputs.push(inp);
@@ -163,6 +167,7 @@ export function makeField(name, rawSchema, root, opts = {}) {
       id,
       name,
       autocomplete: "off",
+      placeholder,
       "aria-describedby": described,
     });
     inputs = [inp];
@@ -178,6 +183,7 @@ export function makeField(name, rawSchema, root, opts = {}) {
   const field = {
     name,
     schema: s,
+    optional,
     node: wrap,
     inputs,
     showError(msg) {
@@ -203,6 +209,10 @@ export function makeField(name, rawSchema, root, opts = {}) {
         const raw = inputs[0].value;
         const match = s.enum.find((e) => String(e) === raw);
         return { ok: true, value: match };
+      }
+      if (optional && inputs.every((i) => i.value.trim() === "")) {
+        field.showError("");
+        return { ok: true, value: undefined };
       }
       if (kind === "array") {
         const labels = componentLabels(n, name);

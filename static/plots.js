@@ -43,20 +43,21 @@ function axisName(prefix, k) {
 
 /** Traces of plot `kind` for data `d` (arrays of rows; t a vector). */
 export function tracesFor(kind, d) {
-  const t = d.t || [];
+  const t0 = d.t || [];
   const traces = [];
+  const tx = () => t0.slice(); // Plotly.extendTraces appends in place: one x array per trace
   if (kind === "joints") {
     for (let j = 0; j < 6; j++) {
       const xa = axisName("x", j);
       const ya = axisName("y", j);
       traces.push({
-        x: t, y: col(d.q, j), name: `q${j + 1}`, xaxis: xa, yaxis: ya, mode: "lines",
+        x: tx(), y: col(d.q, j), name: "q (simulated)", xaxis: xa, yaxis: ya, mode: "lines",
         line: { color: JOINT_COLORS[j], width: 1.8 }, legendgroup: "q", showlegend: j === 0,
         hovertemplate: `q${j + 1} = %{y:.4f} rad<br>t = %{x:.3f} s<extra></extra>`,
       });
       traces.push({
-        x: t, y: col(d.qd, j), name: `q_d${j + 1}`, xaxis: xa, yaxis: ya, mode: "lines",
-        line: { color: "#8892a0", width: 1.2, dash: "dash" }, legendgroup: "qd", showlegend: false,
+        x: tx(), y: col(d.qd, j), name: "q_d (desired)", xaxis: xa, yaxis: ya, mode: "lines",
+        line: { color: "#8892a0", width: 1.2, dash: "dash" }, legendgroup: "qd", showlegend: j === 0,
         hovertemplate: `desired q${j + 1} = %{y:.4f} rad<extra></extra>`,
       });
     }
@@ -64,14 +65,14 @@ export function tracesFor(kind, d) {
     const e = errorRows(d);
     for (let j = 0; j < 6; j++) {
       traces.push({
-        x: t, y: col(e, j), name: `e${j + 1}`, mode: "lines", line: { color: JOINT_COLORS[j], width: 1.6 },
+        x: tx(), y: col(e, j), name: `e${j + 1}`, mode: "lines", line: { color: JOINT_COLORS[j], width: 1.6 },
         hovertemplate: `e${j + 1} = %{y:.3e} rad<extra></extra>`,
       });
     }
   } else if (kind === "torques") {
     for (let j = 0; j < 6; j++) {
       traces.push({
-        x: t, y: col(d.tau, j), name: `τ${j + 1}`, mode: "lines", line: { color: JOINT_COLORS[j], width: 1.6 },
+        x: tx(), y: col(d.tau, j), name: `τ${j + 1}`, mode: "lines", line: { color: JOINT_COLORS[j], width: 1.6 },
         hovertemplate: `τ${j + 1} = %{y:.2f} N·m<extra></extra>`,
       });
     }
@@ -79,18 +80,18 @@ export function tracesFor(kind, d) {
     const pe = taskErrorRows(d);
     for (let a = 0; a < 3; a++) {
       traces.push({
-        x: t, y: col(d.p, a), name: `p_${AXES[a]}`, mode: "lines", xaxis: "x", yaxis: "y",
+        x: tx(), y: col(d.p, a), name: `p_${AXES[a]}`, mode: "lines", xaxis: "x", yaxis: "y",
         line: { color: JOINT_COLORS[a], width: 1.8 },
         hovertemplate: `p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
       });
       traces.push({
-        x: t, y: col(d.p_d, a), name: `p_d,${AXES[a]}`, mode: "lines", xaxis: "x", yaxis: "y",
-        line: { color: JOINT_COLORS[a], width: 1.1, dash: "dash" }, showlegend: false,
+        x: tx(), y: col(d.p_d, a), name: `p_d,${AXES[a]} (desired)`, mode: "lines", xaxis: "x", yaxis: "y",
+        line: { color: JOINT_COLORS[a], width: 1.1, dash: "dash" },
         hovertemplate: `desired p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
       });
     }
     traces.push({
-      x: t, y: norm(pe), name: "‖p_d − p‖", mode: "lines", xaxis: "x2", yaxis: "y2",
+      x: tx(), y: norm(pe), name: "‖p_d − p‖", mode: "lines", xaxis: "x2", yaxis: "y2",
       line: { color: "#1c2430", width: 1.8 }, hovertemplate: "‖p_d − p‖ = %{y:.3e} m<extra></extra>",
     });
   }
@@ -158,7 +159,7 @@ export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButton
 
 /** Series of one signal for the overlay of several runs. */
 export function overlaySeries(signal, joint, d) {
-  const t = d.t || [];
+  const t = (d.t || []).slice();
   if (signal === "q") return { t, y: col(d.q, joint), unit: `q${joint + 1} [rad]` };
   if (signal === "e") return { t, y: col(errorRows(d), joint), unit: `e${joint + 1} [rad]` };
   if (signal === "tau") return { t, y: col(d.tau, joint), unit: `τ${joint + 1} [N·m]` };
