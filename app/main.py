@@ -33,7 +33,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # The run service first: the scene launches its runs through it.
         app.state.runs = RunService(settings)
         app.state.runs.start()
-        app.state.robot.mass_matrix([0.0] * 6)  # build the Pinocchio model before requests
+        try:  # build the Pinocchio model before the first request
+            app.state.robot.mass_matrix([0.0] * 6)
+        except Exception:  # noqa: BLE001 (a warm-up; the endpoints report real errors)
+            log.exception("could not build the dynamic model at start-up")
         try:
             if settings.scene_enabled:
                 from .scene.server import SceneServer
@@ -68,6 +71,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     for module in (robot, kinematics, dynamics, controllers, scenarios, runs):
         app.include_router(module.router)
+    build_openapi = app.openapi
+
+    def openapi() -> dict[str, object]:
+        if app.openapi_schema is None:
+            app.openapi_schema = runs.openapi_3_1(build_openapi())
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     app.include_router(health.router)
     app.include_router(assets.router)
     app.include_router(scene.router)

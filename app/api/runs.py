@@ -98,7 +98,7 @@ def csv_columns(name: str, a: np.ndarray) -> list[str]:
         return [name]
     shape = a.shape[1:]
     if len(shape) == 1:
-        if shape[0] == 3 and name.startswith("p"):
+        if shape[0] == 3:  # Cartesian 3-vectors: p, p_d, e_p
             return [f"{name}_{c}" for c in "xyz"]
         return [f"{name}{i + 1}" for i in range(shape[0])]
     return [name + "_" + "_".join(str(i + 1) for i in idx) for idx in np.ndindex(*shape)]
@@ -164,3 +164,21 @@ def delete_run(run_id: ExistingRun, runs: RunsDep) -> Response:
         # It finished between the two calls: it is in the store now.
         runs.delete(run_id)
     return Response(status_code=204)
+
+
+def openapi_3_1(schema: dict[str, Any]) -> dict[str, Any]:
+    """Make FastAPI's document valid OpenAPI 3.1: its SSE responses use 3.2's ``itemSchema``.
+
+    The per-event schema moves to ``x-itemSchema`` and the stream is described as text.
+    """
+    for path in schema.get("paths", {}).values():
+        for op in path.values():
+            for response in op.get("responses", {}).values() if isinstance(op, dict) else ():
+                media = response.get("content", {}).get("text/event-stream")
+                if media and "itemSchema" in media:
+                    media["x-itemSchema"] = media.pop("itemSchema")
+                    media["schema"] = {
+                        "type": "string",
+                        "description": "text/event-stream; each event as in x-itemSchema",
+                    }
+    return schema

@@ -8,6 +8,7 @@ JSON-able spec it returns. Routes translate, ur5core computes: nothing here inte
 from __future__ import annotations
 
 import math
+import re
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -67,23 +68,32 @@ def check_params(schema: dict[str, Any], params: dict[str, Any], loc: list[str |
         check_value(props[name], value, [*loc, name])
 
 
+def _scenario_controller(scenario: Any) -> str:
+    ctrl = getattr(scenario, "controller", None)
+    if isinstance(ctrl, str):
+        return ctrl
+    return str(getattr(ctrl, "id", None) or scenario.to_dict()["controller"])
+
+
 def _variation(v: PlantVariation | None) -> dict[str, Any] | None:
     return None if v is None else v.model_dump(exclude_none=True)
 
 
 def normalize(body: RunRequest, settings: Settings) -> dict[str, Any]:
     """A JSON-able spec of the run, checked against the catalog and the service's limits."""
-    from ur5core import controllers, scenarios
+    from ur5core import controllers
 
     spec: dict[str, Any] = {}
     if body.scenario is not None:
+        from ur5core import scenarios
+
         if body.scenario not in scenarios.names():
             raise FieldError(
                 ["body", "scenario"],
                 f"unknown scenario {body.scenario!r}. Available: {list(scenarios.names())}",
             )
         spec["scenario"] = body.scenario
-        controller_id = scenarios.get(body.scenario).controller
+        controller_id = _scenario_controller(scenarios.get(body.scenario))
         if body.controller is not None and body.controller != controller_id:
             raise FieldError(["body", "controller"], "give either scenario or controller")
     else:
@@ -124,10 +134,8 @@ def normalize(body: RunRequest, settings: Settings) -> dict[str, Any]:
 
     try:
         sim = build_simulation(spec)
-    except FieldError:
-        raise
     except UR5Error as exc:
-        raise FieldError(["body"], str(exc), type(exc).__name__) from None
+        raise FieldError(_field_of(str(exc)), str(exc), type(exc).__name__) from None
     duration, rate = float(sim.duration), float(sim.output_rate)
     if duration > settings.max_duration:
         raise FieldError(["body", "duration"], f"at most {settings.max_duration} s")
@@ -143,13 +151,44 @@ def normalize(body: RunRequest, settings: Settings) -> dict[str, Any]:
     return spec
 
 
+_FIELD_WORDS = (
+    ("reference", "target"),
+    ("dq0", "dq0"),
+    ("q0", "q0"),
+    ("duration", "duration"),
+    ("output_rate", "output_rate"),
+    ("control_rate", "control_rate"),
+    ("payload", "plant"),
+    ("scaled", "plant"),
+)
+
+
+def _field_of(message: str) -> list[str | int]:
+    """Which request field a ur5core error message is about (best effort)."""
+    m = re.search(r"parameter\(?s?\)? \[?'(\w+)'", message)
+    if m:
+        return ["body", "params", m.group(1)]
+    for word, name in _FIELD_WORDS:
+        if word in message:
+            return ["body", name]
+    return ["body"]
+
+
 def _config(sim: Any) -> dict[str, Any]:
-    cfg = getattr(sim, "config", None)
-    if callable(cfg):
-        cfg = cfg()
-    if isinstance(cfg, dict):
-        return cfg
-    return {"duration": float(sim.duration), "output_rate": float(sim.output_rate)}
+    """What the run will do, known before it starts (the Run's own config replaces it)."""
+    ctrl = sim.controller
+    return _plain(
+        {
+            "controller": ctrl.info.id,
+            "params": ctrl.params.to_dict(),
+            "duration": sim.duration,
+            "output_rate": sim.output_rate,
+            "control_rate": sim.control_rate,
+            "torque_limits": sim.torque_limits,
+            "q0": sim.q0,
+            "dq0": sim.dq0,
+        }
+    )
 
 
 def _params(variation: dict[str, Any] | None) -> Any:
@@ -169,10 +208,9 @@ def _params(variation: dict[str, Any] | None) -> Any:
 
 def build_simulation(spec: dict[str, Any]) -> Any:
     """The :class:`ur5core.simulation.Simulation` of a normalised spec."""
-    from ur5core.simulation import Simulation
-
     import ur5core
-    from ur5core import controllers, scenarios
+    from ur5core import controllers
+    from ur5core.simulation import Simulation
 
     sim_kwargs: dict[str, Any] = {}
     for name in ("duration", "q0", "dq0", "output_rate", "control_rate", "torque_limits"):
@@ -190,6 +228,8 @@ def build_simulation(spec: dict[str, Any]) -> Any:
             overrides["params"] = spec["params"]
         if model is not None:
             overrides["model"] = model
+        from ur5core import scenarios
+
         return scenarios.build(spec["scenario"], **overrides)
     controller = controllers.make(spec["controller"], model=model, **spec.get("params", {}))
     return Simulation(ur5core.UR5(), controller, **sim_kwargs)

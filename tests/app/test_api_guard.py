@@ -1,0 +1,173 @@
+"""Bad input never yields a 5xx; 422 names the field; limits; the token guard; OpenAPI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from openapi_spec_validator import validate
+
+from app.main import create_app
+
+from .conftest import make_settings
+
+Q = [0.1, -0.5, 0.4, 0.0, 1.0, 0.2]
+T = [[0.0, -1.0, 0.0, 0.1], [-1.0, 0.0, 0.0, 0.4], [0.0, 0.0, -1.0, 0.3], [0, 0, 0, 1]]
+
+VALID = {
+    "/api/fk": {"q": Q},
+    "/api/fk/batch": {"q": [Q, Q]},
+    "/api/ik": {"T": T, "q_ref": Q},
+    "/api/ik/batch": {"T": [T]},
+    "/api/jacobian": {"q": Q},
+    "/api/jacobian/batch": {"q": [Q]},
+    "/api/singularity": {"q": Q},
+    "/api/singularity/batch": {"q": [Q]},
+    "/api/dynamics": {"q": Q, "dq": Q, "ddq": Q},
+    "/api/dynamics/batch": {"q": [Q], "dq": [Q]},
+}
+KEYS = ["q", "dq", "ddq", "T", "position", "quaternion_wxyz", "q_ref", "q6_ref", "frames"]
+
+scalars = (
+    st.none()
+    | st.booleans()
+    | st.integers(min_value=-(10**30), max_value=10**30)
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=6)
+)
+json_values = st.recursive(
+    scalars,
+    lambda children: (
+        st.lists(children, max_size=7)
+        | st.dictionaries(st.sampled_from(KEYS) | st.text(max_size=4), children, max_size=4)
+    ),
+    max_leaves=40,
+)
+
+
+@st.composite
+def mutated(draw, path: str) -> dict:
+    """A valid body with one field replaced, dropped, or a key added."""
+    body = json.loads(json.dumps(VALID[path]))
+    action = draw(st.sampled_from(["replace", "drop", "add", "inner"]))
+    key = draw(st.sampled_from(sorted(body)))
+    if action == "replace":
+        body[key] = draw(json_values)
+    elif action == "drop":
+        del body[key]
+    elif action == "add":
+        body[draw(st.sampled_from(KEYS))] = draw(json_values)
+    elif isinstance(body[key], list) and body[key]:
+        i = draw(st.integers(0, len(body[key]) - 1))
+        body[key][i] = draw(json_values | st.floats(min_value=-1e300, max_value=1e300))
+    return body
+
+
+@pytest.fixture(scope="module")
+def raw_client(tmp_path_factory):
+    app = create_app(make_settings(tmp_path_factory.mktemp("guard"), max_batch=50))
+    with TestClient(app, raise_server_exceptions=False) as c:
+        yield c
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(path=st.sampled_from(sorted(VALID)), data=st.data())
+def test_mutated_bodies_never_get_a_5xx(raw_client, path, data) -> None:
+    body = data.draw(mutated(path) | json_values)
+    r = raw_client.post(path, json=body)
+    assert r.status_code < 500, (path, body, r.text)
+    if r.status_code == 422:
+        detail = r.json()["detail"]
+        assert detail and all("loc" in d and "msg" in d for d in detail)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    path=st.sampled_from(sorted(VALID)),
+    text=st.sampled_from(["NaN", "Infinity", "-Infinity", "1e999", '"x"', "[]", "{", "", "nul"]),
+)
+def test_non_finite_and_broken_json_get_422(raw_client, path, text) -> None:
+    body = json.dumps(VALID[path]).replace("0.1", text, 1)
+    r = raw_client.post(path, content=body, headers={"Content-Type": "application/json"})
+    assert r.status_code == 422, (path, body, r.text)
+
+
+def test_422_names_the_field(raw_client) -> None:
+    r = raw_client.post("/api/fk", json={"q": [0.0] * 5})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "q"]
+    r = raw_client.post(
+        "/api/dynamics",
+        content='{"q": [0,0,0,0,0,0], "dq": [0,0,NaN,0,0,0]}',
+        headers={"Content-Type": "application/json"},
+    )
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "dq", 2]
+    # a pose that is not rigid: ur5core's error, answered 422 naming T
+    bad = [[2.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    r = raw_client.post("/api/ik", json={"T": bad})
+    assert r.status_code == 422, r.text
+    r = raw_client.post("/api/ik", json={"position": [0.1, 0.2, 0.3], "quaternion_wxyz": [0] * 4})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "quaternion_wxyz"]
+
+
+def test_batches_and_bodies_are_bounded(raw_client) -> None:
+    r = raw_client.post("/api/fk/batch", json={"q": [Q] * 51})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "q"]
+    assert raw_client.post("/api/fk/batch", json={"q": [Q] * 50}).status_code == 200
+    big = b'{"q": [' + b"0.0," * 400_000 + b"0.0]}"
+    assert (
+        raw_client.post(
+            "/api/fk", content=big, headers={"Content-Type": "application/json"}
+        ).status_code
+        == 413
+    )
+
+
+def test_unknown_ids_are_404(raw_client) -> None:
+    for url in (
+        "/api/runs/nope",
+        "/api/runs/nope/data",
+        "/api/runs/nope/data.csv",
+        "/api/runs/nope/events",
+        "/api/controllers/nope",
+        "/api/scenarios/nope",
+    ):
+        assert raw_client.get(url).status_code == 404, url
+    assert raw_client.delete("/api/runs/nope").status_code == 404
+
+
+def test_openapi_validates_and_shows_examples(raw_client) -> None:
+    spec = raw_client.get("/openapi.json").json()
+    validate(spec)
+    schemas = spec["components"]["schemas"]
+    for name in ("FKRequest", "IKRequest", "DynamicsRequest", "RunRequest"):
+        assert schemas[name].get("examples"), name
+    for path in ("/api/fk", "/api/ik", "/api/dynamics", "/api/runs", "/api/runs/{run_id}/events"):
+        assert path in spec["paths"], path
+    assert raw_client.get("/docs").status_code == 200
+
+
+def test_token_guard_on_create_and_delete_reads_stay_open(tmp_path) -> None:
+    app = create_app(make_settings(tmp_path, api_token="s3cret-token", workers=1))
+    with TestClient(app, raise_server_exceptions=False) as c:
+        body = {"controller": "no-such-controller"}
+        r = c.post("/api/runs", json=body)
+        assert r.status_code == 401 and r.headers["WWW-Authenticate"] == "Bearer"
+        r = c.post("/api/runs", json=body, headers={"Authorization": "Bearer wrong"})
+        assert r.status_code == 403
+        r = c.post("/api/runs", json=body, headers={"Authorization": "Bearer s3cret-token"})
+        assert r.status_code == 422  # past the guard: the body is checked
+        assert r.json()["detail"][0]["loc"] == ["body", "controller"]
+        assert c.delete("/api/runs/x").status_code == 401
+        assert (
+            c.delete("/api/runs/x", headers={"Authorization": "Bearer s3cret-token"}).status_code
+            == 404
+        )
+        assert c.get("/api/runs").status_code == 200
+        assert c.post("/api/fk", json={"q": Q}).status_code == 200
