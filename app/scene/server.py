@@ -38,7 +38,11 @@ SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 PLAYBACK_HZ = 30.0
 _LEVEL_WORD = {Level.OK: "ok", Level.CAUTION: "**caution**", Level.DANGER: "**SINGULAR**"}
 _LEVEL_BAR = {Level.OK: "green", Level.CAUTION: "orange", Level.DANGER: "red"}
-_FACTOR_UNIT = {"shoulder": " m", "elbow": "", "wrist": ""}
+_FACTOR_TEXT = {
+    "shoulder": "shoulder (wrist centre off the shoulder plane)",
+    "elbow": "elbow (arm triangle height)",
+    "wrist": "wrist (axes 4 and 6 apart)",
+}
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -622,9 +626,9 @@ class SceneServer:
         for name, lvl in levels.items():
             d = float(getattr(sing, name))
             caution = getattr(self.state.thresholds, name)[1]  # type: ignore[union-attr]
-            self.factor_md[
-                name
-            ].content = f"{name}: {d:+.3f}{_FACTOR_UNIT[name]} — {_LEVEL_WORD[lvl]}"
+            shown = f"{np.degrees(d):+.1f}°" if name == "wrist" else f"{d:+.3f} m"
+            text = f"{_FACTOR_TEXT[name]}: {shown} — {_LEVEL_WORD[lvl]}"
+            self.factor_md[name].content = text
             bar = self.factor_bar[name]
             bar.value = float(min(100.0, 100.0 * abs(d) / (2.0 * caution)))
             bar.color = _LEVEL_BAR[lvl]

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import ur5core
+from ur5core.singularity import ELBOW_THRESHOLD, SHOULDER_THRESHOLD, WRIST_THRESHOLD
 
 __all__ = [
     "AFFECTED_FRAMES",
@@ -64,16 +65,16 @@ class Level(IntEnum):
 
 @dataclass(frozen=True)
 class Thresholds:
-    """|distance| below which a factor is CAUTION / DANGER (units of ``Singularity``'s fields).
+    """(danger, caution): |factor| below which it is DANGER / CAUTION, in the units of
+    ``ur5core.singularity.Singularity`` (shoulder and elbow [m], wrist [rad]).
 
-    Shoulder: the wrist centre's distance from the shoulder-singular set [m]; elbow and wrist:
-    ``|sin q3|`` and ``|sin q5|``. DANGER by default is about 3 degrees (or 3 cm), CAUTION
-    about 12 degrees (or 10 cm): far enough out to see it coming while dragging.
+    DANGER is ur5core's own ``near_*`` threshold; CAUTION is three times as far out, so a
+    user dragging the target sees the singularity coming before reaching it.
     """
 
-    shoulder: tuple[float, float] = (0.03, 0.10)
-    elbow: tuple[float, float] = (0.05, 0.2)
-    wrist: tuple[float, float] = (0.05, 0.2)
+    shoulder: tuple[float, float] = (SHOULDER_THRESHOLD, 3 * SHOULDER_THRESHOLD)
+    elbow: tuple[float, float] = (ELBOW_THRESHOLD, 3 * ELBOW_THRESHOLD)
+    wrist: tuple[float, float] = (WRIST_THRESHOLD, 3 * WRIST_THRESHOLD)
 
 
 def level_of(distance: float, danger: float, caution: float) -> Level:
