@@ -23,9 +23,14 @@ from ur5core.dynamics import RigidBodyModel
 N_BATCH = 10_000
 
 
-def best(fn, number: int, repeat: int = 7) -> float:
-    """Best per-call time [s] over ``repeat`` rounds of ``number`` calls."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+def best_pair(a, b, number: int, repeat: int = 9) -> tuple[float, float]:
+    """Best per-call times [s] of ``a`` and ``b``, measured in alternating rounds of
+    ``number`` calls so that load changes on a shared machine hit both alike."""
+    ta, tb = [], []
+    for _ in range(repeat):
+        ta.append(timeit.timeit(a, number=number))
+        tb.append(timeit.timeit(b, number=number))
+    return min(ta) / number, min(tb) / number
 
 
 def main() -> None:
@@ -57,7 +62,7 @@ def main() -> None:
          lambda: dyn.nonlinear_effects(Q, DQ), (Q, DQ), pin.nonLinearEffects, (6,)),
     ]  # fmt: skip
 
-    print(f"pinocchio {pin.__version__}, numpy {np.__version__}; times are best of 7 rounds")
+    print(f"pinocchio {pin.__version__}, numpy {np.__version__}; best of alternating rounds")
     print()
     head = (
         f"{'quantity':22} {'ours 1x':>9} {'pin 1x':>9} {'ratio':>6}   "
@@ -67,7 +72,7 @@ def main() -> None:
     print(f"{'':22} {'[us]':>9} {'[us]':>9} {'':>6}   {'[ms]':>9} {'[ms]':>9}")
     print("-" * len(head))
     for name, ours, bare, ours_batch, arrays, fn, tail in cases:
-        t_ours, t_bare = best(ours, 20_000), best(bare, 20_000)
+        t_ours, t_bare = best_pair(ours, bare, 20_000)
 
         def loop(arrays=arrays, fn=fn, tail=tail):
             out = np.empty((N_BATCH, *tail))
@@ -85,7 +90,7 @@ def main() -> None:
                     out[k] = fn(model, data, a[k], b[k], c[k])
             return out
 
-        tb_ours, tb_loop = best(ours_batch, 1, 5), best(loop, 1, 5)
+        tb_ours, tb_loop = best_pair(ours_batch, loop, 1, 7)
         print(
             f"{name:22} {t_ours * 1e6:9.2f} {t_bare * 1e6:9.2f} {t_ours / t_bare:6.2f}   "
             f"{tb_ours * 1e3:9.1f} {tb_loop * 1e3:9.1f} {tb_ours / tb_loop:6.2f}"
@@ -99,7 +104,7 @@ def main() -> None:
         ("rnea_unchecked", lambda: dyn.rnea_unchecked(q, dq, ddq),
          lambda: pin.rnea(model, data, q, dq, ddq)),
     ]:  # fmt: skip
-        t_ours, t_bare = best(ours, 20_000), best(bare, 20_000)
+        t_ours, t_bare = best_pair(ours, bare, 20_000)
         ratio = t_ours / t_bare
         print(f"  {name:20} {t_ours * 1e6:7.2f} us  vs {t_bare * 1e6:7.2f} us  ratio {ratio:5.2f}")
 

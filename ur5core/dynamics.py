@@ -213,11 +213,8 @@ class RigidBodyModel:
 
     def _batch1(self, fn: Callable[..., F64], q: ArrayLike, tail: tuple[int, ...]) -> F64:
         qa = as_joints(q, "q")
-        flat = qa.reshape(-1, 6)
-        out = np.empty((flat.shape[0], *tail))
         model, data = self.model, self.data
-        for k in range(flat.shape[0]):
-            out[k] = fn(model, data, flat[k])
+        out = np.array([fn(model, data, x) for x in qa.reshape(-1, 6)], dtype=np.float64)
         return out.reshape(qa.shape[:-1] + tail)
 
     def _batch_args(self, names: tuple[str, ...], *xs: ArrayLike) -> tuple[tuple[int, ...], list]:
@@ -235,17 +232,18 @@ class RigidBodyModel:
         *xs: ArrayLike,
     ) -> F64:
         shape, flats = self._batch_args(names, *xs)
-        n = flats[0].shape[0]
-        out = np.empty((n, *tail))
         model, data = self.model, self.data
         if len(flats) == 2:
             a, b = flats
-            for k in range(n):
-                out[k] = fn(model, data, a[k], b[k])
+            out = np.array(
+                [fn(model, data, x, y) for x, y in zip(a, b, strict=True)], dtype=np.float64
+            )
         else:
             a, b, c = flats
-            for k in range(n):
-                out[k] = fn(model, data, a[k], b[k], c[k])
+            out = np.array(
+                [fn(model, data, x, y, z) for x, y, z in zip(a, b, c, strict=True)],
+                dtype=np.float64,
+            )
         return out.reshape(shape + tail)
 
     # -- public, validated, batched ---------------------------------------------------------
