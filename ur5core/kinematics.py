@@ -7,6 +7,9 @@ the leading axes of ``q``.
 
 from __future__ import annotations
 
+import math
+import weakref
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -55,13 +58,127 @@ def frames(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     return out
 
 
+def _ur_structure(params: UR5Params) -> bool:
+    """True when the DH table has the UR layout that the closed forms below assume.
+
+    alpha = (pi/2, 0, 0, pi/2, -pi/2, 0), a1 = a4 = a5 = a6 = 0, d2 = d3 = 0 (any lengths
+    otherwise). Cached per parameter object (``UR5Params`` is frozen).
+    """
+    key = id(params)
+    hit = _STRUCTURE_CACHE.get(key)
+    if hit is not None and hit[0]() is params:
+        return hit[1]
+    a, d, alpha = params.a, params.d, params.alpha
+    ok = bool(
+        np.allclose(alpha, _UR_ALPHA, rtol=0.0, atol=1e-15)
+        and a[0] == a[3] == a[4] == a[5] == 0.0
+        and d[1] == d[2] == 0.0
+    )
+    if len(_STRUCTURE_CACHE) > 64:
+        _STRUCTURE_CACHE.clear()
+    _STRUCTURE_CACHE[key] = (weakref.ref(params), ok)
+    return ok
+
+
+_UR_ALPHA = np.array([np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0])
+_STRUCTURE_CACHE: dict[int, tuple[weakref.ref[UR5Params], bool]] = {}
+
+
+def _fk_closed_form(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``T_base_flange`` of the UR layout in closed form, (..., 4, 4).
+
+    With ``R_0_1 = Rz(t1) Rx(pi/2)`` (columns x1 = (c1, s1, 0), y1 = z0, z1 = (s1, -c1, 0)) and
+    ``R_1_6 = Rz(t234) Ry(-t5) Rz(t6)``, the flange origin is
+    ``o1 + (a2 c2 + a3 c23 + d5 s234) x1 + (a2 s2 + a3 s23 - d5 c234) y1 + d4 z1 + d6 z6``.
+    Large batches come back as a transposed view of a (4, 4, N) buffer: every entry is then
+    written contiguously, which is about twice as fast as filling an (N, 4, 4) array.
+    """
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    th = q + params.theta_offset
+    batch = th.shape[:-1]
+    th = th.reshape(-1, 6)
+    t1, t2, t3, t4, t5, t6 = th.T
+    t23 = t2 + t3
+    t234 = t23 + t4
+    ang = np.stack([t1, t2, t23, t234, t5, t6])
+    c1, c2, c23, c234, c5, c6 = np.cos(ang)
+    s1, s2, s23, s234, s5, s6 = np.sin(ang)
+    # R_1_6 = Rz(t234) @ [[c5 c6, -c5 s6, -s5], [s6, c6, 0], [s5 c6, -s5 s6, c5]]
+    c5c6, c5s6 = c5 * c6, c5 * s6
+    r00 = c234 * c5c6 - s234 * s6
+    r01 = -c234 * c5s6 - s234 * c6
+    r02 = -c234 * s5
+    r20 = s5 * c6
+    r21 = -s5 * s6
+    px = a2 * c2 + a3 * c23 + d5 * s234 + d6 * r02
+    pz = d4 + d6 * c5
+    T = np.empty((4, 4, th.shape[0]))
+    # world = [x1 y1 z1] @ local: row x = c1 * l0 + s1 * l2, row y = s1 * l0 - c1 * l2.
+    T[0, 0] = c1 * r00 + s1 * r20
+    T[0, 1] = c1 * r01 + s1 * r21
+    T[0, 2] = c1 * r02 + s1 * c5
+    T[0, 3] = c1 * px + s1 * pz
+    T[1, 0] = s1 * r00 - c1 * r20
+    T[1, 1] = s1 * r01 - c1 * r21
+    T[1, 2] = s1 * r02 - c1 * c5
+    T[1, 3] = s1 * px - c1 * pz
+    T[2, 0] = s234 * c5c6 + c234 * s6
+    T[2, 1] = c234 * c6 - s234 * c5s6
+    T[2, 2] = -s234 * s5
+    T[2, 3] = a2 * s2 + a3 * s23 - d5 * c234 + d6 * T[2, 2] + d1
+    T[3, :3] = 0.0
+    T[3, 3] = 1.0
+    out = T.transpose(2, 0, 1)
+    if th.shape[0] <= 4096:
+        out = np.ascontiguousarray(out)
+    return out.reshape(batch + (4, 4))
+
+
+def _fk_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The closed form for one configuration with ``math`` (no per-op numpy overhead)."""
+    th = (q + params.theta_offset).tolist()
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    t23 = th[1] + th[2]
+    t234 = t23 + th[3]
+    c1, s1 = math.cos(th[0]), math.sin(th[0])
+    c5, s5 = math.cos(th[4]), math.sin(th[4])
+    c6, s6 = math.cos(th[5]), math.sin(th[5])
+    c234, s234 = math.cos(t234), math.sin(t234)
+    r00 = c234 * c5 * c6 - s234 * s6
+    r01 = -c234 * c5 * s6 - s234 * c6
+    r02 = -c234 * s5
+    r12 = -s234 * s5
+    r20, r21 = s5 * c6, -s5 * s6
+    px = a2 * math.cos(th[1]) + a3 * math.cos(t23) + d5 * s234 + d6 * r02
+    py = a2 * math.sin(th[1]) + a3 * math.sin(t23) - d5 * c234 + d6 * r12
+    pz = d4 + d6 * c5
+    return np.array(
+        [
+            [c1 * r00 + s1 * r20, c1 * r01 + s1 * r21, c1 * r02 + s1 * c5, c1 * px + s1 * pz],
+            [s1 * r00 - c1 * r20, s1 * r01 - c1 * r21, s1 * r02 - c1 * c5, s1 * px - c1 * pz],
+            [s234 * c5 * c6 + c234 * s6, c234 * c6 - s234 * c5 * s6, r12, py + d1],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
 def fk(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     """Flange pose ``T_base_flange``, shape (..., 4, 4).
+
+    Uses the closed form of the UR layout (a few tenths of a microsecond per configuration
+    in a large batch; large batches may come back as a non-contiguous view) and falls back
+    to the product of the DH transforms for any other table.
 
     Args:
         q: (..., 6) joint angles [rad].
     """
     q = as_joints(q)
+    if _ur_structure(params):
+        if q.ndim == 1:
+            return _fk_scalar(params, q)
+        return _fk_closed_form(params, q)
     A = dh_transforms(params, q)
     T = A[..., 0, :, :]
     for i in range(1, 6):

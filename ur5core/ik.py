@@ -1,0 +1,456 @@
+"""Closed-form inverse kinematics of the UR5: all eight branches (report section 2.2).
+
+The geometric method of the report (also Hawkins, "Analytic inverse kinematics for the
+Universal Robots UR-5/UR-10 arms", 2013), written for the UR layout of the DH table
+(alpha = (pi/2, 0, 0, pi/2, -pi/2, 0), a1 = a4 = a5 = a6 = 0, d2 = d3 = 0) with any lengths:
+
+1. The wrist centre (origin of DH frame 5) is ``p5 = p - d6 z6``. It lies at the distance d4
+   from the arm's vertical plane, along the joint-2 axis ``z1 = (s1, -c1, 0)``:
+   ``s1 p5x - c1 p5y = d4`` gives two values of q1 (shoulder).
+2. In frame 1 the tool axis has the component ``z6 . z1 = c5`` and the flange x and y axes
+   ``x6 . z1 = s5 c6``, ``y6 . z1 = -s5 s6``: two values of q5 (wrist, the sign of s5, from
+   ``atan2(+-|s5|, c5)`` which stays accurate near s5 = 0) and then q6.
+3. ``q234 = q2 + q3 + q4`` from the flange axes, then a planar 2R arm for q2 and q3 (elbow,
+   the sign of s3); ``q4 = q234 - q2 - q3``.
+
+Branches. ``det J = s3 s5 a2 a3 (c2 a2 + c23 a3 + s234 d5)`` (section 2.4); the eight solutions
+of a generic pose take the eight sign combinations of the shoulder factor
+``c2 a2 + c23 a3 + s234 d5``, of ``s5`` and of ``s3``. The branch index is
+``k = 4*[shoulder < 0] + 2*[s5 < 0] + [s3 < 0]`` and ``ik(...).q[..., k, :]`` is always branch k.
+The shoulder factor is the signed distance [m] of the wrist centre from the vertical plane
+through the joint-1 axis that contains the joint-2 axis direction (``c1 p5x + s1 p5y``).
+
+Labels (:data:`BRANCH_LABELS`), as a picture of the arm. Stand on the joint-1 axis and face
+along the joint-2 axis ``z1`` (the side of the shoulder offset d4); call ``f`` the horizontal
+direction, perpendicular to ``z1``, on the side of the wrist centre (so ``f = sign(shoulder)
+x1``), and look at the arm's plane (spanned by ``f`` and up ``z0``) with the wrist centre in
+front of you:
+
+* shoulder **left** (shoulder factor > 0): the wrist centre is on your left. Equivalently, seen
+  from the base towards the wrist centre, the arm's plane passes it on the left. **right**
+  otherwise.
+* elbow **up**: the elbow (joint-3 axis) lies above the line from the shoulder (joint-2 axis)
+  to the wrist (joint-4 axis) when that wrist lies in front (on the ``f`` side), i.e.
+  ``s3 * shoulder < 0``. **down** otherwise. (When the wrist lies behind the shoulder, which
+  happens only within d5 of the shoulder singularity, "above" is meant in the same rotated
+  sense: the sign of the turn from shoulder-to-wrist to shoulder-to-elbow.)
+* wrist **up**: turning the tool axis, projected on the arm's plane, by +90 degrees from ``f``
+  towards up gives the direction from the wrist-1 joint to the wrist centre (along the joint-5
+  axis), i.e. ``s5 * shoulder > 0``. With the tool pointing forwards (along ``f``) the
+  wrist-2 body is above the wrist-1 joint; with the tool pointing down it points away from
+  the base (the usual working pose). **down** otherwise.
+
+The usual UR working pose ``q = (0, -pi/2, pi/2, -pi/2, -pi/2, 0)`` (forearm level, tool
+down) is branch 6: shoulder right, wrist up, elbow up.
+
+Singular cases. Wrist (``|s5| < 1e-10``): q4 and q6 only appear as their sum/difference, q6 is
+set to ``q6_ref`` and q4 takes the rest. Shoulder (the wrist centre within d4 of the joint-1
+axis): if it is closer than d4 by at most 1e-9 m the two shoulder branches meet and both slots
+hold the limiting solution; beyond that the pose is out of reach. Elbow (arm fully stretched
+or folded): ``cos q3`` is clipped to +-1 when it exceeds it by at most 1e-9, so both elbow slots
+hold the limiting solution. Exactly on a singularity (a factor exactly zero) two slots hold
+the same configuration, whose :func:`branch` is then the one with the non-negative factor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import as_array, as_joints, as_pose
+from .errors import InvalidParameterError, ShapeError
+from .kinematics import _ur_structure
+from .params import UR5Params
+
+__all__ = [
+    "BRANCH_LABELS",
+    "BranchLabel",
+    "IKSolutions",
+    "branch",
+    "branch_label",
+    "ik",
+    "ik_nearest",
+]
+
+#: Below this |sin q5| the wrist is treated as singular and q6 = q6_ref.
+WRIST_EPS = 1e-10
+#: A wrist centre closer to the joint-1 axis than d4 by at most this [m] still reaches.
+SHOULDER_TOL = 1e-9
+#: |cos q3| may exceed 1 by this much and be clipped (limiting elbow solution).
+ELBOW_TOL = 1e-9
+#: Rotation part of T must be orthonormal (and the last row 0 0 0 1) to this tolerance.
+RIGID_TOL = 1e-6
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class BranchLabel:
+    """Readable description of IK branch ``index`` (see the module docstring).
+
+    Attributes:
+        index: 0..7, ``4*[shoulder < 0] + 2*[s5 < 0] + [s3 < 0]``.
+        shoulder: ``"left"`` or ``"right"``.
+        wrist: ``"up"`` or ``"down"``.
+        elbow: ``"up"`` or ``"down"``.
+        text: e.g. ``"shoulder left, wrist up, elbow down"``.
+    """
+
+    index: int
+    shoulder: str
+    wrist: str
+    elbow: str
+    text: str
+
+
+def _make_label(k: int) -> BranchLabel:
+    b_s, b_w, b_e = (k >> 2) & 1, (k >> 1) & 1, k & 1
+    shoulder = "right" if b_s else "left"
+    wrist = "up" if b_w == b_s else "down"  # s5 * shoulder > 0
+    elbow = "up" if b_e != b_s else "down"  # s3 * shoulder < 0
+    return BranchLabel(
+        k, shoulder, wrist, elbow, f"shoulder {shoulder}, wrist {wrist}, elbow {elbow}"
+    )
+
+
+#: The eight branch labels, ``BRANCH_LABELS[k].index == k``.
+BRANCH_LABELS: tuple[BranchLabel, ...] = tuple(_make_label(k) for k in range(8))
+
+
+def branch_label(k: int) -> BranchLabel:
+    """The :class:`BranchLabel` of branch index ``k`` (0..7)."""
+    try:
+        i = int(k)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"branch index must be an integer 0..7, got {k!r}") from None
+    if i != k or not 0 <= i < 8:
+        raise InvalidParameterError(f"branch index must be an integer 0..7, got {k!r}")
+    return BRANCH_LABELS[i]
+
+
+class IKSolutions(NamedTuple):
+    """The eight IK branches of a batch of poses.
+
+    Attributes:
+        q: (..., 8, 6) joint angles [rad] in (-pi, pi]; slot k is branch k; NaN where invalid.
+        valid: (..., 8) True where slot k reaches the pose.
+    """
+
+    q: NDArray[np.float64]
+    valid: NDArray[np.bool_]
+
+
+def _check_structure(params: UR5Params) -> None:
+    if not _ur_structure(params):
+        raise InvalidParameterError(
+            "closed-form IK needs the UR layout of the DH table: alpha = (pi/2, 0, 0, pi/2, "
+            "-pi/2, 0), a1 = a4 = a5 = a6 = 0 and d2 = d3 = 0"
+        )
+
+
+def _wrap(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angles wrapped to (-pi, pi] (``ceil`` is several times faster than ``np.mod``)."""
+    return x - _TWO_PI * np.ceil((x - np.pi) * (1.0 / _TWO_PI))
+
+
+def ik(params: UR5Params, T: ArrayLike, q6_ref: ArrayLike = 0.0) -> IKSolutions:
+    """All eight closed-form IK branches of flange poses ``T_base_flange``.
+
+    Args:
+        params: the arm (UR layout of the DH table, any lengths and offsets).
+        T: (..., 4, 4) flange poses in the base frame (DH frame 0) [m].
+        q6_ref: scalar or (...) value of q6 [rad] used where the wrist is singular (s5 = 0).
+
+    Returns:
+        :class:`IKSolutions` with ``q`` (..., 8, 6) in (-pi, pi] and ``valid`` (..., 8). A pose
+        out of reach is a result (all slots invalid), not an error.
+
+    Raises:
+        ShapeError, NonFiniteError: ``T`` is not (..., 4, 4) or holds NaN/inf; ``q6_ref`` does
+            not broadcast to the batch or is not finite.
+        InvalidParameterError: some ``T`` is not a rigid transform, or the DH table does not
+            have the UR layout.
+    """
+    _check_structure(params)
+    if (
+        isinstance(T, np.ndarray)
+        and T.shape == (4, 4)
+        and T.dtype.kind in "fiu"
+        and isinstance(q6_ref, float | int)
+    ):
+        return _ik_single(params, T, float(q6_ref))  # the lean single-pose path
+    T = as_pose(T)
+    ref = as_array(q6_ref, "q6_ref", ())
+    if T.shape == (4, 4) and ref.shape == ():
+        return _ik_single(params, T, float(ref))
+    batch = T.shape[:-2]
+    try:
+        ref = np.broadcast_to(ref, batch)
+    except ValueError:
+        raise ShapeError(
+            f"q6_ref must be a scalar or broadcast to the batch shape {batch}, got {ref.shape}"
+        ) from None
+    q, valid = _ik_batch(params, T.reshape(-1, 4, 4), ref.reshape(-1))
+    return IKSolutions(q.reshape(batch + (8, 6)), valid.reshape(batch + (8,)))
+
+
+def _ik_batch(
+    params: UR5Params, T: NDArray[np.float64], q6_ref: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Vectorised solver on (N, 4, 4).
+
+    Axes of the intermediate arrays: (N, shoulder, wrist, elbow), each branch axis of length 2
+    (0: factor >= 0, 1: factor < 0). The two signs of a branch share their trigonometry:
+    the negative-s5 wrist has q5 -> -q5, q6 -> q6 + pi, q234 -> q234 + pi, and the
+    negative-s3 elbow has q3 -> -q3 with the mirrored offset angle in q2.
+    """
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    off = params.theta_offset
+    n = T.shape[0]
+    # Contiguous (N,) component arrays: columns x6, y6, z6 and the position.
+    Tt = T.reshape(n, 16).T.copy().reshape(4, 4, n)
+    xx, yx, zx, px = Tt[0]
+    xy, yy, zy, py = Tt[1]
+    xz, yz, zz, pz = Tt[2]
+    _check_rigid_components(Tt)
+    # 1. shoulder: the wrist centre p5 satisfies s1 p5x - c1 p5y = d4.
+    p5x = px - d6 * zx
+    p5y = py - d6 * zy
+    p5z = pz - d6 * zz
+    r = np.sqrt(p5x * p5x + p5y * p5y)
+    reach_s = r >= abs(d4) - SHOULDER_TOL
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cphi = np.where(r > 0.0, p5x / r, 1.0)
+        sphi = np.where(r > 0.0, p5y / r, 0.0)
+        sa = np.clip(np.where(r > 0.0, d4 / r, 0.0), -1.0, 1.0)
+    ca = np.sqrt(1.0 - sa * sa)
+    phi = np.arctan2(p5y, p5x)
+    alpha = np.arcsin(sa)
+    # t1 = phi + alpha (shoulder >= 0) and phi + pi - alpha (shoulder < 0).
+    t1 = np.stack([phi + alpha, phi + (np.pi - alpha)], axis=1)  # (N, 2)
+    c1p = cphi * ca - sphi * sa
+    s1p = sphi * ca + cphi * sa
+    c1 = np.stack([c1p, -(cphi * ca + sphi * sa)], axis=1)
+    s1 = np.stack([s1p, cphi * sa - sphi * ca], axis=1)
+    # 2. wrist: components along z1 = (s1, -c1, 0) of the flange axes.
+    c5 = s1 * zx[:, None] - c1 * zy[:, None]
+    xz1 = s1 * xx[:, None] - c1 * xy[:, None]  # s5 c6
+    yz1 = s1 * yx[:, None] - c1 * yy[:, None]  # -s5 s6
+    abs_s5 = np.sqrt(xz1 * xz1 + yz1 * yz1)
+    t5p = np.arctan2(abs_s5, c5)
+    singular = abs_s5 < WRIST_EPS
+    ref6 = (q6_ref + off[5])[:, None]
+    t6p = np.where(singular, ref6, np.arctan2(-yz1, xz1))
+    c6, s6 = np.cos(t6p), np.sin(t6p)  # not -yz1/|s5|: that loses digits as s5 -> 0
+    # 3. t234 from v = s6 x6 + c6 y6 = (-s234, c234) in the (x1, y1) plane of frame 1.
+    vx = s6 * xx[:, None] + c6 * yx[:, None]
+    vy = s6 * xy[:, None] + c6 * yy[:, None]
+    c234p = s6 * xz[:, None] + c6 * yz[:, None]
+    s234p = -(c1 * vx + s1 * vy)
+    t234p = np.arctan2(s234p, c234p)
+    flip = np.where(singular, 1.0, -1.0)
+    s234 = np.stack([s234p, flip * s234p], axis=2)  # (N, 2, 2)
+    c234 = np.stack([c234p, flip * c234p], axis=2)
+    t234 = np.stack([t234p, np.where(singular, t234p, t234p + np.pi)], axis=2)
+    t5 = np.stack([t5p, -t5p], axis=2)
+    t6 = np.stack([t6p, np.where(singular, t6p, t6p + np.pi)], axis=2)
+    # Planar 2R arm: o4 in the (x1, y1) plane of frame 1.
+    X = (c1 * p5x[:, None] + s1 * p5y[:, None])[:, :, None] - d5 * s234
+    Y = (p5z - d1)[:, None, None] + d5 * c234
+    c3 = (X * X + Y * Y - (a2 * a2 + a3 * a3)) * (0.5 / (a2 * a3))
+    reach_e = np.abs(c3) <= 1.0 + ELBOW_TOL
+    c3 = np.clip(c3, -1.0, 1.0)
+    t3p = np.arccos(c3)
+    s3p = np.sqrt(1.0 - c3 * c3)
+    base = np.arctan2(Y, X)
+    g = np.arctan2(a3 * s3p, a2 + a3 * c3)
+    # Joint angles q = theta - offset, wrapped to (-pi, pi] on the small per-branch arrays.
+    o1, o2, o3, o4, o5, o6 = (float(v) for v in off)
+    t2 = np.stack([base - g, base + g], axis=3)  # (N, 2, 2, 2)
+    t3 = np.stack([t3p, -t3p], axis=3)
+    t4 = t234[..., None] - t2 - t3
+    slots = np.empty((n, 2, 2, 2, 6))
+    slots[..., 0] = _wrap(t1 - o1)[:, :, None, None]
+    slots[..., 1] = _wrap(t2 - o2)
+    slots[..., 2] = _wrap(t3 - o3)
+    slots[..., 3] = _wrap(t4 - o4)
+    slots[..., 4] = _wrap(t5 - o5)[..., None]
+    slots[..., 5] = _wrap(t6 - o6)[..., None]
+    out = slots.reshape(n, 8, 6)
+    valid = (reach_s[:, None, None, None] & reach_e[..., None]).repeat(2, axis=3)
+    valid = valid.reshape(n, 8)
+    out[~valid] = np.nan
+    return out, valid
+
+
+def _check_rigid_components(Tt: NDArray[np.float64]) -> None:
+    """Rigid-transform check on the (4, 4, N) transposed poses (cheap: no matmul)."""
+    x, y, z = Tt[:3, 0], Tt[:3, 1], Tt[:3, 2]
+    err = np.abs(Tt[3, 3] - 1.0)
+    for u, w, target in ((x, x, 1.0), (y, y, 1.0), (z, z, 1.0), (x, y, 0.0), (x, z, 0.0)):
+        err = np.maximum(err, np.abs(u[0] * w[0] + u[1] * w[1] + u[2] * w[2] - target))
+    err = np.maximum(err, np.abs(y[0] * z[0] + y[1] * z[1] + y[2] * z[2]))
+    for j in range(3):
+        err = np.maximum(err, np.abs(Tt[3, j]))
+    # Right-handed: z = x cross y (up to the tolerance).
+    err = np.maximum(err, np.abs(x[1] * y[2] - x[2] * y[1] - z[0]))
+    err = np.maximum(err, np.abs(x[2] * y[0] - x[0] * y[2] - z[1]))
+    err = np.maximum(err, np.abs(x[0] * y[1] - x[1] * y[0] - z[2]))
+    bad = ~(err <= RIGID_TOL)
+    if np.any(bad):
+        n = int(np.count_nonzero(bad))
+        raise InvalidParameterError(
+            f"T must be a rigid transform (orthonormal, right-handed rotation to {RIGID_TOL:g}, "
+            f"last row 0 0 0 1), but {n} of the {bad.size} poses are not"
+        )
+
+
+def _ik_single(params: UR5Params, T: NDArray[np.float64], ref: float) -> IKSolutions:
+    """The same solver for one pose with ``math``: per-call overhead of a few microseconds."""
+    M = T.tolist()
+    (xx, yx, zx, px), (xy, yy, zy, py), (xz, yz, zz, pz), bottom = M
+    for v in (xx, yx, zx, px, xy, yy, zy, py, xz, yz, zz, pz, *bottom):
+        if not math.isfinite(v):
+            as_pose(T)  # raises the standard NonFiniteError
+    if not math.isfinite(ref):
+        as_array(ref, "q6_ref", ())
+    _check_rigid_single(M)
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    o1, o2, o3, o4, o5, o6 = params.theta_offset.tolist()
+    pi = math.pi
+    p5x, p5y, p5z = px - d6 * zx, py - d6 * zy, pz - d6 * zz
+    r = math.hypot(p5x, p5y)
+    q = [[math.nan] * 6 for _ in range(8)]
+    valid = [False] * 8
+    if r < abs(d4) - SHOULDER_TOL:
+        return _pack_single(q, valid)
+    phi = math.atan2(p5y, p5x)
+    alpha = math.asin(max(-1.0, min(1.0, d4 / r))) if r > 0.0 else 0.0
+    sq = a2 * a2 + a3 * a3
+    den = 2.0 * a2 * a3
+    for i_s, t1 in enumerate((phi + alpha, phi + pi - alpha)):
+        c1, s1 = math.cos(t1), math.sin(t1)
+        c5 = s1 * zx - c1 * zy
+        xz1 = s1 * xx - c1 * xy
+        yz1 = s1 * yx - c1 * yy
+        abs_s5 = math.hypot(xz1, yz1)
+        t6p = math.atan2(-yz1, xz1)
+        for i_w in (0, 1):
+            s5 = abs_s5 if i_w == 0 else -abs_s5
+            t5 = math.atan2(s5, c5)
+            if abs_s5 < WRIST_EPS:
+                t6 = ref + o6
+            else:
+                t6 = t6p if i_w == 0 else t6p + pi
+            c6, s6 = math.cos(t6), math.sin(t6)
+            s234 = -(c1 * (s6 * xx + c6 * yx) + s1 * (s6 * xy + c6 * yy))
+            c234 = s6 * xz + c6 * yz
+            t234 = math.atan2(s234, c234)
+            X = c1 * p5x + s1 * p5y - d5 * s234
+            Y = p5z - d1 + d5 * c234
+            c3 = (X * X + Y * Y - sq) / den
+            if abs(c3) > 1.0 + ELBOW_TOL:
+                continue
+            c3 = max(-1.0, min(1.0, c3))
+            s3p = math.sqrt(1.0 - c3 * c3)
+            base = math.atan2(Y, X)
+            for i_e in (0, 1):
+                s3 = s3p if i_e == 0 else -s3p
+                t3 = math.atan2(s3, c3)
+                t2 = base - math.atan2(a3 * s3, a2 + a3 * c3)
+                t4 = t234 - t2 - t3
+                k = 4 * i_s + 2 * i_w + i_e
+                q[k] = [t1 - o1, t2 - o2, t3 - o3, t4 - o4, t5 - o5, t6 - o6]
+                valid[k] = True
+    return _pack_single(q, valid)
+
+
+def _pack_single(q: list[list[float]], valid: list[bool]) -> IKSolutions:
+    arr = np.array(q)
+    arr = np.pi - np.mod(np.pi - arr, _TWO_PI)
+    return IKSolutions(arr, np.array(valid))
+
+
+def _check_rigid_single(M: list[list[float]]) -> None:
+    c = [[M[0][j], M[1][j], M[2][j]] for j in range(3)]
+    worst = max(abs(v) for v in M[3][:3])
+    worst = max(worst, abs(M[3][3] - 1.0))
+    for i in range(3):
+        for j in range(i, 3):
+            dot = c[i][0] * c[j][0] + c[i][1] * c[j][1] + c[i][2] * c[j][2]
+            worst = max(worst, abs(dot - (1.0 if i == j else 0.0)))
+    x, y, z = c
+    det = (
+        z[0] * (x[1] * y[2] - x[2] * y[1])
+        + z[1] * (x[2] * y[0] - x[0] * y[2])
+        + z[2] * (x[0] * y[1] - x[1] * y[0])
+    )
+    if worst > RIGID_TOL or det <= 0:
+        raise InvalidParameterError(
+            f"T must be a rigid transform (orthonormal rotation with det +1 to {RIGID_TOL:g}, "
+            "last row 0 0 0 1)"
+        )
+
+
+def branch(params: UR5Params, q: ArrayLike) -> NDArray[np.int64]:
+    """Branch index ``4*[shoulder < 0] + 2*[s5 < 0] + [s3 < 0]`` of configurations.
+
+    Args:
+        q: (..., 6) joint angles [rad].
+
+    Returns:
+        (...) int array in 0..7.
+    """
+    q = as_joints(q)
+    th = q + params.theta_offset
+    a2, a3, d5 = params.a[1], params.a[2], params.d[4]
+    t2, t3 = th[..., 1], th[..., 2]
+    shoulder = a2 * np.cos(t2) + a3 * np.cos(t2 + t3) + d5 * np.sin(t2 + t3 + th[..., 3])
+    k = 4 * (shoulder < 0) + 2 * (np.sin(th[..., 4]) < 0) + (np.sin(t3) < 0)
+    return np.asarray(k, dtype=np.int64)
+
+
+def ik_nearest(params: UR5Params, T: ArrayLike, q_ref: ArrayLike) -> NDArray[np.float64]:
+    """The valid IK solution closest to ``q_ref``, within the joint limits, 2 pi aware.
+
+    Every joint of every valid branch may be shifted by a multiple of 2 pi; per joint the
+    shift closest to ``q_ref`` that stays within ``[q_min, q_max]`` is taken, and the branch
+    with the smallest Euclidean distance ``|q - q_ref|`` wins. At a wrist singularity q6 is
+    solved with ``q6_ref = q_ref[..., 5]``.
+
+    Args:
+        T: (..., 4, 4) flange poses ``T_base_flange``.
+        q_ref: (..., 6) reference configuration [rad] (broadcasts with the batch of T).
+
+    Returns:
+        (..., 6) joint angles [rad]; a row of NaN where no branch reaches the pose within the
+        joint limits (a result, not an error).
+    """
+    T = as_pose(T)
+    q_ref = as_joints(q_ref, "q_ref")
+    try:
+        batch = np.broadcast_shapes(T.shape[:-2], q_ref.shape[:-1])
+    except ValueError:
+        raise ShapeError(f"batch shapes do not broadcast: T{T.shape}, q_ref{q_ref.shape}") from None
+    T = np.broadcast_to(T, batch + (4, 4))
+    q_ref = np.broadcast_to(q_ref, batch + (6,))
+    sol = ik(params, T, q6_ref=q_ref[..., 5])
+    ref = q_ref[..., None, :]
+    lo, hi = params.q_min, params.q_max
+    with np.errstate(invalid="ignore"):
+        k_lo = np.ceil((lo - sol.q) / _TWO_PI)
+        k_hi = np.floor((hi - sol.q) / _TWO_PI)
+        k = np.clip(np.round((ref - sol.q) / _TWO_PI), k_lo, k_hi)
+        cand = sol.q + _TWO_PI * k
+        ok = sol.valid & np.all(k_lo <= k_hi, axis=-1)
+    dist = np.where(ok, np.sum((cand - ref) ** 2, axis=-1), np.inf)
+    best = np.argmin(dist, axis=-1)
+    out = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
+    found = np.take_along_axis(ok, best[..., None], axis=-1)[..., 0]
+    return np.where(found[..., None], out, np.nan)
