@@ -1,0 +1,125 @@
+"""det J closed form (section 2.4) against numpy, factors against the geometry of the arm."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import ur5core
+from ur5core.singularity import det_closed_form
+
+
+def test_det_closed_form_matches_numpy(robot, rng) -> None:
+    q = rng.uniform(-np.pi, np.pi, size=(500, 6))
+    ref = np.linalg.det(robot.jacobian(q))
+    np.testing.assert_allclose(det_closed_form(robot.params, q), ref, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(robot.singularity(q).det, ref, rtol=1e-9, atol=1e-15)
+
+
+def test_manipulability_and_condition(robot, rng) -> None:
+    q = rng.uniform(-np.pi, np.pi, size=(100, 6))
+    J = robot.jacobian(q)
+    s = robot.singularity(q)
+    yoshikawa = np.sqrt(np.linalg.det(J @ np.swapaxes(J, -1, -2)))
+    np.testing.assert_allclose(s.manipulability, yoshikawa, rtol=1e-8)
+    np.testing.assert_allclose(s.condition, np.linalg.cond(J), rtol=1e-8)
+
+
+def test_factors_are_the_distances_they_claim(robot, rng) -> None:
+    q = rng.uniform(-np.pi, np.pi, size=(300, 6))
+    F = robot.frames(q)
+    s = robot.singularity(q)
+    o1, o2, o3, o5 = (F[:, i, :3, 3] for i in (1, 2, 3, 5))
+    # Shoulder: signed distance of the wrist centre from the vertical plane through the
+    # joint-1 axis that contains the joint-2 axis direction (normal: x1, horizontal).
+    z0, z1 = F[:, 0, :3, 2], F[:, 1, :3, 2]
+    normal = np.cross(z0, z1)  # x1, pointing to the side where the factor is positive
+    np.testing.assert_allclose(np.abs(normal[:, 2]), 0.0, atol=1e-15)
+    np.testing.assert_allclose(s.shoulder, np.einsum("ij,ij->i", o5, normal), atol=1e-12)
+    # Elbow: distance of the joint-3 axis from the line joining the joint-2 and joint-4 axes.
+    w = o3 - o1
+    dist = np.linalg.norm(np.cross(w, o2 - o1), axis=1) / np.linalg.norm(w, axis=1)
+    np.testing.assert_allclose(np.abs(s.elbow), dist, atol=1e-12)
+    assert np.all(np.sign(s.elbow) == np.sign(np.sin(q[:, 2])))
+    # Wrist: angle between the joint-6 axis and the joint-4 axis line.
+    z3, z5 = F[:, 3, :3, 2], F[:, 5, :3, 2]
+    angle = np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", z3, z5)), 0, 1))
+    np.testing.assert_allclose(np.abs(s.wrist), angle, atol=1e-7)
+    assert np.all(np.sign(s.wrist) == np.sign(np.sin(q[:, 4])))
+
+
+def test_flags_at_each_singularity(robot) -> None:
+    regular = np.array([0.3, -1.0, 1.2, -0.5, 1.1, 0.2])
+    s = robot.singularity(regular)
+    assert not s.near and s.condition < 100
+    elbow = regular.copy()
+    elbow[2] = 0.0
+    s = robot.singularity(elbow)
+    assert s.near_elbow and s.near and not s.near_wrist and not s.near_shoulder
+    assert s.det == 0.0 and s.manipulability < 1e-12 and s.condition > 1e10
+    wrist = regular.copy()
+    wrist[4] = np.pi
+    s = robot.singularity(wrist)
+    assert s.near_wrist and not s.near_elbow and abs(s.det) < 1e-15
+    # Shoulder: a configuration whose wrist centre lies in the singular plane.
+    from tests.ur5core.test_ik import _shoulder_singular_q
+
+    shoulder = _shoulder_singular_q()
+    s = robot.singularity(shoulder)
+    assert s.near_shoulder and not s.near_elbow and not s.near_wrist
+    assert abs(s.det) < 1e-15 and s.condition > 1e10
+    # Thresholds are parameters: a generous one flags the regular pose too.
+    assert robot.singularity(regular, elbow_threshold=1.0).near_elbow
+
+
+def test_shoulder_singularity_loses_the_motion_the_report_describes(robot) -> None:
+    """At the shoulder singularity J loses rank: a Cartesian direction the joints can't give."""
+    from tests.ur5core.test_ik import _shoulder_singular_q
+
+    J = robot.jacobian(_shoulder_singular_q())
+    sv = np.linalg.svd(J, compute_uv=False)
+    assert sv[-1] < 1e-12 * sv[0] and sv[-2] > 1e-3
+
+
+def test_to_dict_is_json_ready(robot) -> None:
+    d = robot.singularity([0.3, -1.0, 1.2, -0.5, 1.1, 0.2]).to_dict()
+    assert set(d) == {
+        "det",
+        "shoulder",
+        "elbow",
+        "wrist",
+        "manipulability",
+        "condition",
+        "near_shoulder",
+        "near_elbow",
+        "near_wrist",
+        "near",
+    }
+    assert isinstance(d["near"], bool) and isinstance(d["det"], float)
+    json.dumps(d)
+    with pytest.raises(ur5core.ShapeError):
+        robot.singularity(np.zeros((2, 6))).to_dict()
+
+
+@settings(max_examples=20, deadline=None)
+@given(shape=st.lists(st.integers(0, 3), min_size=0, max_size=3))
+def test_batch_shapes(shape) -> None:
+    robot = ur5core.UR5()
+    q = np.random.default_rng(len(shape)).uniform(-3, 3, size=(*shape, 6))
+    s = robot.singularity(q)
+    for name in s.__dataclass_fields__:
+        assert np.shape(getattr(s, name)) == tuple(shape), name
+    assert det_closed_form(robot.params, q).shape == tuple(shape)
+
+
+def test_bad_input(robot) -> None:
+    with pytest.raises(ur5core.ShapeError):
+        robot.singularity(np.zeros(4))
+    with pytest.raises(ur5core.NonFiniteError):
+        robot.singularity([np.nan] * 6)
+    with pytest.raises(ur5core.InvalidParameterError):
+        robot.singularity(np.zeros(6), wrist_threshold=-1.0)
