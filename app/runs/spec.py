@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 
 __all__ = ["build_simulation", "check_params", "normalize", "result_payload", "warm_up"]
 
-_TYPES = {"number": (int, float), "integer": (int, float), "boolean": (bool,)}
+MAX_CHUNKS = 400  # streamed chunks per run, at most
 
 
 def check_value(schema: dict[str, Any], value: Any, loc: list[str | int]) -> None:
@@ -118,6 +118,8 @@ def normalize(body: RunRequest, settings: Settings) -> dict[str, Any]:
             ["body", "output_rate"],
             f"at most {settings.max_output_rate} Hz, got {body.output_rate}",
         )
+    if body.duration is not None and body.output_rate is not None:
+        _check_budget(body.duration, body.output_rate, settings)
     if body.target is not None and len(body.target) not in (3, 6):
         raise FieldError(["body", "target"], "a joint target has 6 values, a Cartesian target 3")
     for name in ("duration", "q0", "dq0", "target", "output_rate", "control_rate"):
@@ -141,14 +143,20 @@ def normalize(body: RunRequest, settings: Settings) -> dict[str, Any]:
         raise FieldError(["body", "duration"], f"at most {settings.max_duration} s")
     if rate > settings.max_output_rate:
         raise FieldError(["body", "output_rate"], f"at most {settings.max_output_rate} Hz")
+    _check_budget(duration, rate, settings)
+    spec["config"] = _config(sim)
+    # Chunks of run_chunk_duration, but never more than MAX_CHUNKS per run.
+    spec["chunk_duration"] = max(settings.run_chunk_duration, duration / MAX_CHUNKS)
+    return spec
+
+
+def _check_budget(duration: float, rate: float, settings: Settings) -> None:
     if duration * rate + 1 > settings.max_samples:
         raise FieldError(
             ["body", "output_rate"],
             f"output_rate x duration = {duration * rate:.0f} samples exceeds the budget of "
             f"{settings.max_samples}; lower the rate or the duration",
         )
-    spec["config"] = _config(sim)
-    return spec
 
 
 _FIELD_WORDS = (

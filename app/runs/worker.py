@@ -76,7 +76,7 @@ def worker_main(  # noqa: PLR0917 (a multiprocessing target takes positional arg
             if cancel.value == seq:
                 sim.cancel()
             outbox.put(("started", index, run_id, {"t0": time.time()}))
-            for chunk in sim.chunks(chunk_duration=chunk_duration):
+            for chunk in sim.chunks(chunk_duration=spec.get("chunk_duration", chunk_duration)):
                 outbox.put(
                     (
                         "chunk",
