@@ -16,18 +16,23 @@ a threshold (Nakamura and Hanafusa's / Chiaverini's rule). See :func:`cartesian_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_array, positive
+from ._validation import as_array, as_joints, positive
 from .errors import InvalidParameterError, ShapeError
+from .kinematics import frames
+from .params import UR5Params
 
 __all__ = [
+    "CartesianDLSResult",
     "JointInterpolation",
     "JointTrajectory",
+    "cartesian_dls",
     "joint_trajectory",
 ]
 
@@ -122,3 +127,208 @@ def joint_trajectory(
         raise ShapeError(f"t must have shape (N,), got {t_arr.shape}")
     q, dq, ddq = move.evaluate(t_arr)
     return JointTrajectory(t_arr, q, dq, ddq)
+
+
+# -- Cartesian 5-DoF task with damped least squares (report section 2.5) ---------------------
+
+#: Upper bound on the number of integration steps of one :func:`cartesian_dls` call.
+MAX_STEPS = 200_000
+
+
+@dataclass(frozen=True)
+class CartesianDLSResult:
+    """Samples of a :func:`cartesian_dls` run on its uniform grid (N samples).
+
+    Attributes:
+        t: (N,) times [s].
+        q, dq: (N, 6) joint positions [rad] and the commanded velocities [rad/s].
+        position, axis: (N, 3) flange position [m] and tool axis (flange z, unit) reached.
+        position_desired, axis_desired: (N, 3) the cubic-interpolated path.
+        position_error: (N,) ``|p_d - p|`` [m].
+        axis_error: (N,) angle between the tool axis and the desired one [rad].
+        task_error: (N,) ``sqrt(position_error^2 + axis_error^2)`` (metres and radians
+            combined, as the 5-vector the DLS works on).
+        manipulability: (N,) ``sqrt(det(J5 J5^T))`` of the 5-row task Jacobian.
+        sigma_min: (N,) smallest singular value of the task Jacobian.
+        damping: (N,) the damping ``mu`` used at each step (0 away from singularities).
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    position: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    position_desired: NDArray[np.float64]
+    axis_desired: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    axis_error: NDArray[np.float64]
+    task_error: NDArray[np.float64]
+    manipulability: NDArray[np.float64]
+    sigma_min: NDArray[np.float64]
+    damping: NDArray[np.float64]
+
+    @property
+    def final_error(self) -> float:
+        """Task error at the last sample."""
+        return float(self.task_error[-1])
+
+
+def _unit(v: ArrayLike, name: str) -> NDArray[np.float64]:
+    a = as_array(v, name, (3,))
+    if a.shape != (3,):
+        raise ShapeError(f"{name} must have shape (3,), got {a.shape}")
+    n = float(np.linalg.norm(a))
+    if n < 1e-9:
+        raise InvalidParameterError(f"{name} must be a non-zero direction, got {a.tolist()}")
+    return a / n
+
+
+def _perpendicular(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A unit vector perpendicular to the unit vector z."""
+    e = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e = e - (e @ z) * z
+    return e / np.linalg.norm(e)
+
+
+def cartesian_dls(
+    params: UR5Params,
+    q0: ArrayLike,
+    p_goal: ArrayLike,
+    axis_goal: ArrayLike | None = None,
+    *,
+    duration: float = 5.0,
+    hold: float = 1.0,
+    dt: float = 1e-3,
+    gain: float = 20.0,
+    sigma_threshold: float = 0.05,
+    damping_max: float = 0.05,
+) -> CartesianDLSResult:
+    """A 5-DoF Cartesian move (position plus tool-axis direction) by damped least squares.
+
+    The task is the flange position and the direction of its z axis (the tool axis), free
+    about that axis, as for welding (section 2.5). The desired path is the cubic
+    ``s = 3 tau^2 - 2 tau^3`` (``tau = t / duration``) from the start pose to the goal: a
+    straight line for the position and a rotation of the axis about ``z0 x z_goal``. It is
+    then held for ``hold`` seconds. Each step commands
+
+        dq = J5^T (J5 J5^T + mu^2 I)^-1 (dr_d + gain * e),
+
+    with ``J5`` the rows of the geometric Jacobian for the linear velocity and for the two
+    angular-velocity components perpendicular to the current tool axis, ``dr_d`` the path's
+    velocity and ``e`` the position error and ``z x z_d`` (closed-loop correction), and
+    integrates ``q`` with explicit Euler steps of ``dt`` (the closed loop removes the drift).
+    The damping grows only near singularities (Nakamura and Hanafusa 1986; Chiaverini 1997):
+    ``mu^2 = damping_max^2 (1 - (sigma_min / sigma_threshold)^2)`` when the smallest singular
+    value of ``J5`` is below ``sigma_threshold``, else 0. Since joint 6 turns about the tool
+    axis, ``det J`` equals the 5x5 minor of ``J5`` and the task is singular exactly where the
+    arm is (shoulder, elbow, wrist): the damping keeps ``dq`` bounded there at the price of a
+    transient task error that the correction term removes afterwards.
+
+    Args:
+        params: the arm.
+        q0: (6,) start configuration [rad].
+        p_goal: (3,) goal flange position in the base frame [m].
+        axis_goal: (3,) goal tool-axis direction (normalised here); None keeps the start's.
+        duration: length of the path [s] (> 0).
+        hold: time the goal is held after the path [s] (>= 0).
+        dt: integration and output step [s].
+        gain: closed-loop error gain [1/s] (>= 0).
+        sigma_threshold: singular value below which damping starts (> 0).
+        damping_max: damping at an exact singularity (>= 0).
+
+    Returns:
+        :class:`CartesianDLSResult` on the grid ``0, dt, ..., duration + hold``.
+    """
+    q = as_joints(q0, "q0")
+    if q.shape != (6,):
+        raise ShapeError(f"q0 must have shape (6,), got {q.shape}")
+    p_goal_a = as_array(p_goal, "p_goal", (3,))
+    if p_goal_a.shape != (3,):
+        raise ShapeError(f"p_goal must have shape (3,), got {p_goal_a.shape}")
+    T_len = positive(duration, "duration")
+    hold = positive(hold, "hold", allow_zero=True)
+    dt = positive(dt, "dt")
+    gain = positive(gain, "gain", allow_zero=True)
+    eps = positive(sigma_threshold, "sigma_threshold")
+    mu_max = positive(damping_max, "damping_max", allow_zero=True)
+    n_steps = int(round((T_len + hold) / dt))
+    if n_steps < 1 or n_steps > MAX_STEPS:
+        raise InvalidParameterError(
+            f"(duration + hold) / dt must give 1..{MAX_STEPS} steps, got {n_steps}"
+        )
+
+    F0 = frames(params, q)
+    p0, z0 = F0[6, :3, 3].copy(), F0[6, :3, 2].copy()
+    zf = z0 if axis_goal is None else _unit(axis_goal, "axis_goal")
+    cross = np.cross(z0, zf)
+    theta = math.atan2(float(np.linalg.norm(cross)), float(z0 @ zf))
+    if theta < 1e-12:
+        n_rot = _perpendicular(z0)
+    elif np.linalg.norm(cross) < 1e-9:  # opposite directions: any perpendicular axis
+        n_rot = _perpendicular(z0)
+    else:
+        n_rot = cross / np.linalg.norm(cross)
+    m_rot = np.cross(n_rot, z0)  # z_d(phi) = cos(phi) z0 + sin(phi) m_rot
+    dp = p_goal_a - p0
+
+    n = n_steps + 1
+    t = np.arange(n) * dt
+    out_q = np.empty((n, 6))
+    out_dq = np.empty((n, 6))
+    pos = np.empty((n, 3))
+    axis = np.empty((n, 3))
+    pos_d = np.empty((n, 3))
+    axis_d = np.empty((n, 3))
+    manip = np.empty(n)
+    smin = np.empty(n)
+    mu_out = np.empty(n)
+    for k in range(n):
+        tau = min(t[k] / T_len, 1.0)
+        s = tau * tau * (3.0 - 2.0 * tau)
+        ds = 6.0 * tau * (1.0 - tau) / T_len if t[k] < T_len else 0.0
+        phi = s * theta
+        zd = math.cos(phi) * z0 + math.sin(phi) * m_rot
+        pd = p0 + s * dp
+        F = F0 if k == 0 else frames(params, q)
+        p, z = F[6, :3, 3], F[6, :3, 2]
+        zs, os_ = F[:6, :3, 2], F[:6, :3, 3]
+        Jv = np.cross(zs, p - os_).T  # (3, 6)
+        Jw = zs.T
+        e1 = _perpendicular(z)
+        e2 = np.cross(z, e1)
+        J5 = np.vstack([Jv, e1 @ Jw, e2 @ Jw])
+        w = ds * theta * n_rot + gain * np.cross(z, zd)
+        u = np.concatenate([ds * dp + gain * (pd - p), [e1 @ w, e2 @ w]])
+        lam, V = np.linalg.eigh(J5 @ J5.T)
+        lam = np.maximum(lam, 0.0)
+        sigma = math.sqrt(lam[0])
+        mu2 = mu_max * mu_max * (1.0 - (sigma / eps) ** 2) if sigma < eps else 0.0
+        # (J5 J5^T + mu^2 I)^-1 through the eigen-decomposition; a zero direction stays zero.
+        den = lam + mu2
+        inv = np.divide(1.0, den, out=np.zeros(5), where=den > 1e-300)
+        dq = J5.T @ (V @ (inv * (V.T @ u)))
+        out_q[k], out_dq[k] = q, dq
+        pos[k], axis[k], pos_d[k], axis_d[k] = p, z, pd, zd
+        manip[k] = math.sqrt(float(np.prod(lam)))
+        smin[k] = sigma
+        mu_out[k] = math.sqrt(mu2)
+        q = q + dt * dq
+    e_pos = np.linalg.norm(pos_d - pos, axis=1)
+    e_axis = np.arctan2(
+        np.linalg.norm(np.cross(axis, axis_d), axis=1), np.einsum("ij,ij->i", axis, axis_d)
+    )
+    return CartesianDLSResult(
+        t=t,
+        q=out_q,
+        dq=out_dq,
+        position=pos,
+        axis=axis,
+        position_desired=pos_d,
+        axis_desired=axis_d,
+        position_error=e_pos,
+        axis_error=e_axis,
+        task_error=np.sqrt(e_pos**2 + e_axis**2),
+        manipulability=manip,
+        sigma_min=smin,
+        damping=mu_out,
+    )

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ur5core
-from ur5core.trajectory import JointInterpolation, joint_trajectory
+from ur5core.trajectory import JointInterpolation, cartesian_dls, joint_trajectory
 
 Q0 = np.zeros(6)
 QF = np.array([np.pi / 4, np.pi / 2, np.pi / 8, np.pi / 3, np.pi / 4, np.pi / 5])
@@ -70,3 +70,96 @@ def test_bad_input() -> None:
         JointInterpolation(Q0, QF, 1.0, "linear")  # type: ignore[arg-type]
     with pytest.raises(ur5core.NonFiniteError):
         JointInterpolation(Q0, QF, 1.0).evaluate(np.nan)
+
+
+# -- Cartesian 5-DoF DLS (section 2.5) -----------------------------------------------------
+
+Q_START = np.array([0.3, -1.2, 1.4, -0.5, 0.6, 0.0])  # regular: s3, s5 and shoulder far from 0
+
+
+def test_cartesian_dls_reaches_its_target(robot) -> None:
+    T0 = robot.fk(Q_START)
+    goal = T0[:3, 3] + [0.1, -0.1, 0.05]
+    res = cartesian_dls(robot.params, Q_START, goal, axis_goal=[0, 0, -1], duration=2.0, hold=0.5)
+    assert res.final_error < 1e-4
+    # Check the end with FK, independently of the recorded errors.
+    T_end = robot.fk(res.q[-1])
+    np.testing.assert_allclose(T_end[:3, 3], goal, atol=1e-4)
+    np.testing.assert_allclose(T_end[:3, 2], [0, 0, -1], atol=1e-4)
+    # It follows the cubic path closely all the way, without damping (no singularity near).
+    assert res.task_error.max() < 1e-3
+    assert np.all(res.damping == 0.0)
+    np.testing.assert_allclose(res.position_desired[0], T0[:3, 3], atol=1e-15)
+    np.testing.assert_allclose(res.position_desired[-1], goal, atol=1e-15)
+    # Straight line: every desired position lies on the segment start-goal.
+    d = res.position_desired - T0[:3, 3]
+    seg = (goal - T0[:3, 3]) / np.linalg.norm(goal - T0[:3, 3])
+    np.testing.assert_allclose(np.linalg.norm(np.cross(d, seg), axis=1), 0.0, atol=1e-12)
+    # The commanded velocities integrate to the joint motion.
+    np.testing.assert_allclose(
+        np.diff(res.q, axis=0), res.dq[:-1] * np.diff(res.t)[:, None], atol=1e-15
+    )
+
+
+def test_closed_loop_correction_removes_the_drift(robot) -> None:
+    goal = robot.fk(Q_START)[:3, 3] + [0.0, 0.15, -0.1]
+    kw = dict(duration=1.0, hold=0.3, dt=2e-3)
+    open_loop = cartesian_dls(robot.params, Q_START, goal, gain=0.0, **kw)
+    closed = cartesian_dls(robot.params, Q_START, goal, gain=20.0, **kw)
+    assert closed.final_error < 1e-6
+    assert open_loop.final_error > 100 * closed.final_error
+
+
+def _wrist_flip_goal(robot):
+    """The goal of a path whose tool axis turns through the joint-2 axis: s5 crosses 0."""
+    q1 = Q_START.copy()
+    q1[4] = -Q_START[4]
+    return robot.fk(q1)
+
+
+def test_cartesian_dls_passes_through_a_wrist_singularity(robot) -> None:
+    T1 = _wrist_flip_goal(robot)
+    kw = dict(duration=2.0, hold=1.0, dt=2e-3)
+    res = cartesian_dls(robot.params, Q_START, T1[:3, 3], axis_goal=T1[:3, 2], **kw)
+    assert np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.dq))
+    wrist = robot.singularity(res.q).wrist
+    assert np.abs(wrist).min() < 1e-2  # it really goes (close to) through s5 = 0
+    assert res.sigma_min.min() < 1e-2
+    # Damping only near the singularity: zero at the start and at the end.
+    assert res.damping.max() > 0.0 and res.damping[0] == 0.0 and res.damping[-1] == 0.0
+    assert np.all(res.damping[res.sigma_min >= 0.05] == 0.0)
+    assert np.abs(res.dq).max() < 5.0  # rad/s: bounded joint rates
+    assert res.final_error < 1e-4
+    # Without damping the same path needs far larger joint rates.
+    bare = cartesian_dls(
+        robot.params, Q_START, T1[:3, 3], axis_goal=T1[:3, 2], damping_max=0.0, **kw
+    )
+    assert np.abs(bare.dq).max() > 5 * np.abs(res.dq).max()
+
+
+def test_cartesian_dls_towards_an_unreachable_goal_stays_bounded(robot) -> None:
+    """Beyond reach the arm stretches into the elbow singularity and stops there."""
+    p0 = robot.fk(Q_START)[:3, 3]
+    goal = 1.3 * p0 / np.linalg.norm(p0)  # 1.3 m from the base; the arm reaches about 0.95 m
+    res = cartesian_dls(robot.params, Q_START, goal, duration=1.5, hold=0.5, dt=2e-3)
+    assert np.all(np.isfinite(res.q))
+    assert np.abs(res.dq).max() < 10.0
+    assert res.final_error > 0.1  # it cannot get there...
+    assert robot.singularity(res.q[-1]).near_elbow  # ...and ends stretched
+    assert res.damping[-1] > 0.0
+
+
+def test_cartesian_dls_bad_input(robot) -> None:
+    p = robot.params
+    with pytest.raises(ur5core.ShapeError):
+        cartesian_dls(p, np.zeros(5), [0.3, 0.1, 0.2])
+    with pytest.raises(ur5core.ShapeError):
+        cartesian_dls(p, Q_START, [0.3, 0.1])
+    with pytest.raises(ur5core.NonFiniteError):
+        cartesian_dls(p, Q_START, [0.3, np.nan, 0.2])
+    with pytest.raises(ur5core.InvalidParameterError):
+        cartesian_dls(p, Q_START, [0.3, 0.1, 0.2], axis_goal=[0, 0, 0])
+    with pytest.raises(ur5core.InvalidParameterError):
+        cartesian_dls(p, Q_START, [0.3, 0.1, 0.2], dt=-1.0)
+    with pytest.raises(ur5core.InvalidParameterError):
+        cartesian_dls(p, Q_START, [0.3, 0.1, 0.2], duration=1e3, dt=1e-4)
