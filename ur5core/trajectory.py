@@ -272,7 +272,7 @@ def cartesian_dls(
     dp = p_goal_a - p0
 
     n = n_steps + 1
-    t = np.arange(n) * dt
+    t = np.arange(n, dtype=np.float64) * dt
     out_q = np.empty((n, 6))
     out_dq = np.empty((n, 6))
     pos = np.empty((n, 3))
