@@ -11,10 +11,12 @@ router = APIRouter(prefix="/api", tags=["health"])
 
 @router.get("/health")
 def health(request: Request) -> dict[str, object]:
-    """Whether the service is up, its version and the scene's port."""
+    """Whether the service is up, its version, the scene's port and the run workers."""
     scene = getattr(request.app.state, "scene", None)
+    runs = getattr(request.app.state, "runs", None)
     return {
         "status": "ok",
         "version": ur5core.__version__,
         "scene_port": getattr(scene, "port", None),
+        "workers": None if runs is None else runs.workers_status(),
     }

@@ -5,6 +5,7 @@ Routes translate JSON to arrays and back; :mod:`ur5core` computes.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -166,7 +167,8 @@ async def singularity_batch(
 ) -> dict[str, Any]:
     """Singularity reports of a list of configurations (each field a list)."""
     check_batch(len(body.q), settings)
-    return _jsonable(robot.singularity(np.asarray(body.q)).to_dict())
+    report = robot.singularity(np.asarray(body.q))
+    return _jsonable({f.name: getattr(report, f.name) for f in dataclasses.fields(report)})
 
 
 def _jsonable(value: Any) -> Any:

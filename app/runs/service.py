@@ -135,6 +135,11 @@ class RunService:
             self._reader = threading.Thread(target=self._read, name="ur5-runs", daemon=True)
             self._reader.start()
             self.started = True
+        # Import and exercise the validation path once, so the first POST is fast too.
+        try:
+            normalize(RunRequest(controller="pd_gravity", duration=0.1), self.settings)
+        except Exception:  # a warm-up: real requests report real errors
+            log.exception("run validation warm-up failed")
 
     def stop(self) -> None:
         """Cancel what is in flight (marked ``interrupted``), stop workers, close the store."""
@@ -161,6 +166,16 @@ class RunService:
             self._reader.join(timeout=3)
         self.store.close()
         self.started = False
+
+    def workers_status(self) -> dict[str, int]:
+        """``{"total", "ready", "busy", "queued"}``: the pool at a glance."""
+        with self._lock:
+            return {
+                "total": len(self._workers),
+                "ready": sum(1 for w in self._workers if w.ready and w.process.is_alive()),
+                "busy": sum(1 for w in self._workers if w.run_id is not None),
+                "queued": len(self._pending),
+            }
 
     def wait_ready(self, timeout: float = 60.0) -> bool:
         """Block until every worker is warm (tests and benchmarks use this)."""
