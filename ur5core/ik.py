@@ -198,6 +198,17 @@ def ik(params: UR5Params, T: ArrayLike, q6_ref: ArrayLike = 0.0) -> IKSolutions:
     return IKSolutions(q.reshape(batch + (8, 6)), valid.reshape(batch + (8,)))
 
 
+def _wrap_inplace(x: NDArray[np.float64], offset: float) -> None:
+    """``x = wrap(x - offset)`` in place, one temporary."""
+    if offset:
+        x -= offset
+    tmp = x - np.pi
+    tmp *= 1.0 / _TWO_PI
+    np.ceil(tmp, out=tmp)
+    tmp *= _TWO_PI
+    x -= tmp
+
+
 def _ik_batch(
     params: UR5Params, T: NDArray[np.float64], q6_ref: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -269,16 +280,23 @@ def _ik_batch(
     s3p = np.sqrt(1.0 - c3 * c3)
     base = np.arctan2(Y, X)
     g = np.arctan2(a3 * s3p, a2 + a3 * c3)
-    # Joint angles q = theta - offset, wrapped to (-pi, pi] on the small per-branch arrays.
+    # Joint angles q = theta - offset, wrapped to (-pi, pi] on the per-branch arrays (in place:
+    # at 1e5 poses the memory traffic of temporaries is most of the cost).
     o1, o2, o3, o4, o5, o6 = (float(v) for v in off)
-    t2 = np.stack([base - g, base + g], axis=3)  # (N, 2, 2, 2)
+    t2 = np.empty((n, 2, 2, 2))
+    np.subtract(base, g, out=t2[..., 0])
+    np.add(base, g, out=t2[..., 1])
     t3 = np.stack([t3p, -t3p], axis=3)
-    t4 = t234[..., None] - t2 - t3
+    t4 = np.subtract(t234[..., None], t2, out=np.empty((n, 2, 2, 2)))
+    t4 -= t3
+    _wrap_inplace(t2, o2)
+    _wrap_inplace(t3, o3)
+    _wrap_inplace(t4, o4)
     slots = np.empty((n, 2, 2, 2, 6))
     slots[..., 0] = _wrap(t1 - o1)[:, :, None, None]
-    slots[..., 1] = _wrap(t2 - o2)
-    slots[..., 2] = _wrap(t3 - o3)
-    slots[..., 3] = _wrap(t4 - o4)
+    slots[..., 1] = t2
+    slots[..., 2] = t3
+    slots[..., 3] = t4
     slots[..., 4] = _wrap(t5 - o5)[..., None]
     slots[..., 5] = _wrap(t6 - o6)[..., None]
     out = slots.reshape(n, 8, 6)

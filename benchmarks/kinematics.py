@@ -1,0 +1,136 @@
+"""Kinematics speed against ur-analytic-ik (a benchmark-only reference), same poses, same run.
+
+Prints per-pose times and ratios for:
+  * batched IK over 1e5 poses (ours, one call) vs ur-analytic-ik called pose by pose;
+  * single-pose IK (ours, one (4, 4) pose per call) vs one ur-analytic-ik call;
+  * FK of 1e6 configurations (ours, one call), with ur-analytic-ik's per-call FK for scale.
+And sanity checks: both FKs agree, and both IKs return the same solution sets (mod 2 pi).
+
+Run: ``.venv/bin/python benchmarks/kinematics.py`` (or ``make bench``). Exits non-zero only if
+a sanity check fails; the timing targets are reported, not asserted (shared machines vary).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+import ur_analytic_ik
+
+import ur5core
+from ur5core import ik as ur5_ik
+from ur5core import kinematics
+
+N_BATCH = 100_000
+N_SINGLE = 20_000
+N_FK = 1_000_000
+N_CHECK = 2_000
+
+
+def best_of(fn: Callable[[], object], repeat: int = 3) -> float:
+    """Best wall time of ``repeat`` runs [s] (the least disturbed by other load)."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def same_solution_sets(ours: np.ndarray, valid: np.ndarray, ref: list[np.ndarray]) -> bool:
+    """Every reference solution is one of our valid slots (mod 2 pi) and vice versa."""
+    mine = ours[valid]
+
+    def close(a: np.ndarray, b: np.ndarray) -> bool:
+        return bool(np.abs(np.angle(np.exp(1j * (a - b)))).max() < 1e-7)
+
+    return all(any(close(r, m) for m in mine) for r in ref) and all(
+        any(close(m, r) for r in ref) for m in mine
+    )
+
+
+def main() -> int:
+    params = ur5core.UR5Params()
+    ref = ur_analytic_ik.ur5
+    rng = np.random.default_rng(20261213)
+    q = rng.uniform(-np.pi, np.pi, size=(N_BATCH, 6))
+    T = np.ascontiguousarray(kinematics.fk(params, q))
+    ok = True
+
+    # Sanity: same DH frames (ur-analytic-ik's UR5 uses the same table and base frame).
+    fk_diff = max(
+        float(np.abs(ref.forward_kinematics(*qi) - Ti).max())
+        for qi, Ti in zip(q[:N_CHECK], T[:N_CHECK], strict=True)
+    )
+    print(f"FK agreement with ur-analytic-ik over {N_CHECK} configurations: {fk_diff:.1e}")
+    ok &= fk_diff < 1e-12
+
+    # Sanity: same IK solution sets.
+    sol = ur5_ik.ik(params, T[:N_CHECK])
+    agree = sum(
+        same_solution_sets(sol.q[i], sol.valid[i], ref.inverse_kinematics(T[i]))
+        for i in range(N_CHECK)
+    )
+    print(f"IK solution sets identical (mod 2 pi) for {agree}/{N_CHECK} poses")
+    ok &= agree >= N_CHECK * 0.999  # a pose on a branch boundary may differ in one solution
+
+    # Batched IK over 1e5 poses vs the reference pose by pose.
+    t_ref = best_of(lambda: [ref.inverse_kinematics(Ti) for Ti in T], repeat=2)
+    t_batch = best_of(lambda: ur5_ik.ik(params, T))
+    per_ref = t_ref / N_BATCH * 1e6
+    per_batch = t_batch / N_BATCH * 1e6
+    print()
+    print(f"{'measurement':52s} {'per pose':>12s} {'ratio':>8s}")
+    print(f"{'ur-analytic-ik, pose by pose (1e5 poses)':52s} {per_ref:9.3f} us {'1.00':>8s}")
+    ratio_batch = per_ref / per_batch
+    print(
+        f"{'ur5core.ik, one batched call (1e5 poses, 8 slots)':52s} {per_batch:9.3f} us "
+        f"{ratio_batch:7.1f}x  (target >= 10x faster)"
+    )
+
+    # Single-pose IK: our lean path vs one reference call, same poses.
+    Ts = list(T[:N_SINGLE])
+    t_ref1 = best_of(lambda: [ref.inverse_kinematics(Ti) for Ti in Ts])
+    t_our1 = best_of(lambda: [ur5_ik.ik(params, Ti) for Ti in Ts])
+    per_ref1 = t_ref1 / N_SINGLE * 1e6
+    per_our1 = t_our1 / N_SINGLE * 1e6
+    print(f"{'ur-analytic-ik, one call per pose (2e4 poses)':52s} {per_ref1:9.3f} us {'1.00':>8s}")
+    print(
+        f"{'ur5core.ik, one call per pose (2e4 poses)':52s} {per_our1:9.3f} us "
+        f"{per_our1 / per_ref1:7.2f}x  (target: within 3x of one reference call)"
+    )
+
+    # FK of 1e6 configurations in one call.
+    qf = rng.uniform(-np.pi, np.pi, size=(N_FK, 6))
+    t_fk = best_of(lambda: kinematics.fk(params, qf))
+    qs = qf[:N_SINGLE]
+    t_fk_ref = best_of(lambda: [ref.forward_kinematics(*qi) for qi in qs.tolist()])
+    per_fk_ref = t_fk_ref / N_SINGLE * 1e6
+    per_fk = t_fk / N_FK * 1e6
+    print(
+        f"{'ur-analytic-ik FK, one call per configuration':52s} {per_fk_ref:9.3f} us {'1.00':>8s}"
+    )
+    print(
+        f"{'ur5core.fk, one call for 1e6 configurations':52s} {per_fk:9.3f} us "
+        f"{per_fk_ref / per_fk:7.1f}x  total {t_fk * 1e3:.0f} ms (target well under 1 s)"
+    )
+
+    print()
+    print(
+        "targets: batched IK >= 10x: "
+        + ("met" if ratio_batch >= 10 else "MISSED")
+        + "; single IK within 3x: "
+        + ("met" if per_our1 <= 3 * per_ref1 else "MISSED")
+        + "; FK 1e6 < 1 s: "
+        + ("met" if t_fk < 1.0 else "MISSED")
+    )
+    if not ok:
+        print("SANITY CHECK FAILED", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
