@@ -1,0 +1,291 @@
+"""Cartesian regulation of the flange (report section 4.3).
+
+Target: the flange position ``p_d = [0.1, 0.2, 0.3]`` m in the base frame (DH frame 0).
+``p`` is the flange origin, ``J`` the geometric Jacobian (rows ``[v; w]``, base frame),
+``Jv`` its first three rows; both from the controller model's kinematics (Pinocchio's frame
+``flange``, which agrees with :func:`ur5core.kinematics.fk` and ``jacobian``).
+
+Runs start by default from :data:`Q0_CARTESIAN` ``= [0, -pi/2, pi/2, -pi/2, -pi/2, 0]``, the
+UR "home" posture: regular (``s3 = 1``, ``s5 = -1``, shoulder factor -0.49 m), unlike
+``q = 0``, which is doubly singular (``s3 = s5 = 0``).
+
+``task_p_joint_d`` and ``task_pd`` control the 3-D position only; the arm's three remaining
+degrees of freedom are free (``task_pd`` damps only the task-space velocity, so self-motions
+are undamped; the optional ``kd_joint`` adds joint damping). ``io_fbl`` controls the full
+6-D pose (orientation held at the start's unless the reference is a 4x4 pose), so ``J`` is
+square and there are no internal dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .. import kinematics
+from ..errors import NonFiniteError, ShapeError
+from .base import (
+    PD_REPORT,
+    CartesianTarget,
+    Controller,
+    ControllerInfo,
+    ControllerParams,
+    param,
+)
+
+__all__ = ["Q0_CARTESIAN", "IOFeedbackLinearization", "TaskPD", "TaskPJointD"]
+
+F64 = NDArray[np.float64]
+_EYE = np.eye(6)
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: Default start of the Cartesian runs: the UR home posture, away from every singularity.
+Q0_CARTESIAN = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+
+
+def _pd() -> Any:
+    return param(PD_REPORT, "vector3", -2.0, 2.0, "m", "flange position set-point p_d (base)")
+
+
+@dataclass(frozen=True)
+class TaskPJointDParams(ControllerParams):
+    """Section 4.3.1: task-space stiffness, joint damping."""
+
+    kp: float = param(2000.0, "float", 0.0, 1e6, "N/m", "task-space stiffness Kp")
+    kd: float = param(20.0, "float", 0.0, 1e4, "N m s/rad", "joint damping Kd")
+    p_d: tuple[float, ...] = _pd()
+
+
+@dataclass(frozen=True)
+class TaskPDParams(ControllerParams):
+    """Section 4.3.2: task-space stiffness and damping."""
+
+    kp: float = param(200.0, "float", 0.0, 1e6, "N/m", "task-space stiffness Kp")
+    kd: float = param(20.0, "float", 0.0, 1e5, "N s/m", "task-space damping Kd")
+    kd_joint: float = param(
+        0.0, "float", 0.0, 1e4, "N m s/rad", "optional joint damping of the self-motions"
+    )
+    p_d: tuple[float, ...] = _pd()
+
+
+@dataclass(frozen=True)
+class IOFBLParams(ControllerParams):
+    """Section 4.3.3: input/output linearization of the 6-D flange pose."""
+
+    kp: float = param(100.0, "float", 0.0, 1e5, "1/s^2", "pose stiffness Kp (position, angle)")
+    kd: float = param(20.0, "float", 0.0, 1e4, "1/s", "pose damping Kd")
+    p_d: tuple[float, ...] = _pd()
+    damping: float = param(
+        0.05, "float", 0.0, 1.0, "", "largest damping mu of the damped inverse of J"
+    )
+    singular_threshold: float = param(
+        0.05, "float", 1e-6, 1.0, "", "smallest singular value of J below which mu > 0"
+    )
+
+
+def _info(  # noqa: PLR0917
+    cid: str,
+    section: str,
+    title: str,
+    law: str,
+    params: type[ControllerParams],
+    description: str,
+) -> ControllerInfo:
+    return ControllerInfo(
+        id=cid,
+        family="cartesian",
+        section=section,
+        title=title,
+        law=law,
+        params=params.declarations(),
+        model_based=True,
+        reference="cartesian_point",
+        description=description,
+    )
+
+
+class _Cartesian(Controller):
+    """Shared target handling and the flange kinematics of the controller model."""
+
+    _target: CartesianTarget
+    _p_d: F64
+
+    def __init__(self, params: ControllerParams, model: Any = None) -> None:
+        super().__init__(params, model)
+        self._fid = self._pmodel.getFrameId("flange")
+
+    def default_q0(self) -> F64:
+        return np.array(Q0_CARTESIAN)
+
+    def resolve_reference(self, q0: F64, reference: Any) -> CartesianTarget:
+        R_d = None
+        if reference is None:
+            p_d = np.array(self.params.p_d)
+        elif isinstance(reference, CartesianTarget):
+            p_d, R_d = np.array(reference.p_d, dtype=float), reference.R_d
+        else:
+            try:
+                a = np.array(reference, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ShapeError(
+                    f"a Cartesian reference is p_d (3,) or T_d (4, 4), got {reference!r}"
+                ) from None
+            if not np.all(np.isfinite(a)):
+                raise NonFiniteError("the Cartesian reference must be finite")
+            if a.shape == (3,):
+                p_d = a.copy()
+            elif a.shape == (4, 4):
+                p_d, R_d = a[:3, 3].copy(), a[:3, :3].copy()
+            else:
+                raise ShapeError(
+                    f"a Cartesian reference is p_d (3,) or T_d (4, 4), got shape {a.shape}"
+                )
+        if R_d is None:
+            R_d = kinematics.fk(self.model, q0)[:3, :3]
+        self._p_d = p_d
+        self._target = CartesianTarget(p_d=p_d, R_d=np.array(R_d, dtype=float))
+        return self._target
+
+    def _pose_jacobian(self, q: F64) -> tuple[F64, F64, F64]:
+        """(p (3,), R (3, 3), J (6, 6)) of the flange at one configuration."""
+        model, data, fid = self._pmodel, self._pdata, self._fid
+        J = pin.computeFrameJacobian(model, data, q, fid, _LWA)
+        M = pin.updateFramePlacement(model, data, fid)
+        return M.translation, M.rotation, J
+
+    def _batch_kin(self, q: F64) -> tuple[F64, F64]:
+        """(p (N, 3), Jv (N, 3, 6)) by the batched numpy kinematics."""
+        T = kinematics.fk(self.model, q)
+        J = kinematics.jacobian(self.model, q)
+        return T[..., :3, 3], J[..., :3, :]
+
+
+class TaskPJointD(_Cartesian):
+    """P in task space, D and g in joint space (section 4.3.1).
+
+    ``u = Jv^T Kp (p_d - p) - Kd dq + g_hat(q)``. The report uses Kp = 2000 here (its 4.3.2
+    says "Kp = 200 (one tenth of the previous section)").
+    """
+
+    Params = TaskPJointDParams
+    info = _info(
+        "task_p_joint_d",
+        "4.3.1",
+        "P in task space, D and g in joint space",
+        r"u = J_v^T(q) K_P (p_d - p) - K_D \dot q + \hat g(q)",
+        TaskPJointDParams,
+        "A task-space spring on the flange position, joint damping, gravity compensation.",
+    )
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        kp, kd = self.params.kp, self.params.kd
+        if q.ndim == 1:
+            p, _, J = self._pose_jacobian(q)
+            return J[:3].T @ (kp * (self._p_d - p)) - kd * dq + self._gravity(q)
+        p, Jv = self._batch_kin(q)
+        f = kp * (self._p_d - p)
+        return np.einsum("nij,ni->nj", Jv, f) - kd * dq + self._gravity(q)
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        kp, kd = self.params.kp, self.params.kd
+        _, _, J = self._pose_jacobian(q)
+        Jv = J[:3]
+        tq = self._gravity_gradient(q) - kp * (Jv.T @ Jv)
+        return tq, -kd * _EYE, np.zeros((6, 0))
+
+
+class TaskPD(_Cartesian):
+    """P and D in task space, g in joint space (section 4.3.2).
+
+    ``u = Jv^T [Kp (p_d - p) - Kd dp] + g_hat(q) - kd_joint dq`` with ``dp = Jv dq``. The
+    report prints the law of 4.3.1 again; its title and text ("P and D in task space") say
+    this one. ``kd_joint`` is 0 in the report's law.
+    """
+
+    Params = TaskPDParams
+    info = _info(
+        "task_pd",
+        "4.3.2",
+        "P and D in task space, g in joint space",
+        r"u = J_v^T(q)[K_P (p_d - p) - K_D \dot p] + \hat g(q),\quad \dot p = J_v(q)\dot q",
+        TaskPDParams,
+        "A task-space spring and damper on the flange position, gravity compensation.",
+    )
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        pr = self.params
+        if q.ndim == 1:
+            p, _, J = self._pose_jacobian(q)
+            Jv = J[:3]
+            f = pr.kp * (self._p_d - p) - pr.kd * (Jv @ dq)
+            return Jv.T @ f + self._gravity(q) - pr.kd_joint * dq
+        p, Jvb = self._batch_kin(q)
+        f = pr.kp * (self._p_d - p) - pr.kd * np.einsum("nij,nj->ni", Jvb, dq)
+        return np.einsum("nij,ni->nj", Jvb, f) + self._gravity(q) - pr.kd_joint * dq
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        pr = self.params
+        _, _, J = self._pose_jacobian(q)
+        JtJ = J[:3].T @ J[:3]
+        tq = self._gravity_gradient(q) - pr.kp * JtJ
+        return tq, -pr.kd * JtJ - pr.kd_joint * _EYE, np.zeros((6, 0))
+
+
+class IOFeedbackLinearization(_Cartesian):
+    """Input/output feedback linearization of the 6-D flange pose (section 4.3.3).
+
+    ``u = M_hat(q) J^-1(q) (a - dJ dq) + n_hat(q, dq)`` with
+    ``a = ddx_d + Kd (dx_d - dx) + Kp (x_d - x)`` on the pose: position error ``p_d - p``,
+    orientation error the rotation vector ``log(R_d R^T)`` (base frame), ``dx = J dq``, and a
+    set-point (``dx_d = ddx_d = 0``). ``dJ dq`` is the flange's classical acceleration at
+    ``ddq = 0`` (Pinocchio). ``J^-1`` is the damped inverse ``V diag(s / (s^2 + mu^2)) U^T``
+    with ``mu^2 = (1 - (s_min / eps)^2) mu_max^2`` below the threshold ``eps`` and 0 above
+    (Nakamura and Hanafusa), so the law stays bounded near singularities.
+    """
+
+    Params = IOFBLParams
+    info = _info(
+        "io_fbl",
+        "4.3.3",
+        "Input/output feedback linearization (6-D pose)",
+        r"u = \hat M(q) J^{-1}(q)\,(a - \dot J \dot q) + \hat n(q, \dot q),\quad "
+        r"a = \ddot x_d + K_D(\dot x_d - \dot x) + K_P(x_d - x)",
+        IOFBLParams,
+        "Linearizes the flange pose dynamics to x'' = a; the report's Simulink could not run "
+        "it beyond a few milliseconds, here it runs its whole duration.",
+    )
+
+    def _accel(self, q: F64, dq: F64) -> F64:
+        pr = self.params
+        model, data, fid = self._pmodel, self._pdata, self._fid
+        pin.forwardKinematics(model, data, q, dq, np.zeros(6))
+        M = pin.updateFramePlacement(model, data, fid)
+        drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        J = pin.computeFrameJacobian(model, data, q, fid, _LWA)
+        e = np.empty(6)
+        e[:3] = self._p_d - M.translation
+        e[3:] = pin.log3(self._target.R_d @ M.rotation.T)
+        b = pr.kp * e - pr.kd * (J @ dq) - drift
+        U, s, Vt = np.linalg.svd(J)
+        eps, mu_max = pr.singular_threshold, pr.damping
+        smin = s[-1]
+        mu2 = (1.0 - (smin / eps) ** 2) * mu_max**2 if smin < eps else 0.0
+        return Vt.T @ ((s / (s * s + mu2)) * (U.T @ b))
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        if q.ndim == 1:
+            return self._rnea(q, dq, self._accel(q, dq))
+        out = np.empty_like(q)
+        for k in range(q.shape[0]):
+            out[k] = self.dyn.rnea_unchecked(q[k], dq[k], self._accel(q[k], dq[k]))
+        return out
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        pr = self.params
+        M = self.dyn.crba_unchecked(q)
+        # With J invertible, J^-1 (k J) = k I: the linearized loop is M (-Kp dq - Kd d dq).
+        return self._gravity_gradient(q) - pr.kp * M, -pr.kd * M, np.zeros((6, 0))

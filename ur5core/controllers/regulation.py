@@ -1,0 +1,495 @@
+"""Joint-space regulation to a set-point ``qd`` (report section 4.1), and the ILC bound.
+
+Every law here is ``tau = u(q, dq)`` with diagonal gains ``K = k I`` (the report's scalar
+gains on every joint). The set-point defaults to the report's
+``qd = [pi/4, pi/2, pi/8, pi/3, pi/4, pi/5]``; runs start from ``q0 = 0`` by default.
+
+Theory the tests check (equilibria of ``M ddq + C dq + g = tau`` at rest):
+
+* ``pd``: ``Kp (qd - q) = g(q)``, an offset ``e ~ Kp^-1 g(qd)`` to first order.
+* ``pd_gravity``: ``q = qd`` is globally asymptotically stable (Takegaki-Arimoto).
+* ``pd_gravity_inexact`` with ``g_hat = s g``: ``Kp (qd - q) = (1 - s) g(q)``.
+* ``pd_gravity_desired``: ``q = qd`` if ``lambda_min(Kp) > alpha`` (Tomei 1991).
+* ``pid``: zero steady-state error (locally, for small enough Ki).
+* ``ilc_gravity``: De Luca and Panzieri's iterative scheme; see :func:`ilc_bound`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+from ..errors import InvalidParameterError
+from ..params import UR5Params
+from .base import (
+    QD_REPORT,
+    Controller,
+    ControllerInfo,
+    ControllerParams,
+    JointTarget,
+    joint_vector,
+    param,
+)
+
+__all__ = [
+    "ILCBound",
+    "ILCGravity",
+    "PD",
+    "PDGravity",
+    "PDGravityDesired",
+    "PDGravityInexact",
+    "PID",
+    "ilc_bound",
+]
+
+F64 = NDArray[np.float64]
+_TWO_PI = 2 * math.pi
+_EYE = np.eye(6)
+
+
+def _kp() -> Any:
+    return param(300.0, "float", 0.0, 1e5, "N m/rad", "proportional gain Kp (Kp I on every joint)")
+
+
+def _kd() -> Any:
+    return param(20.0, "float", 0.0, 1e4, "N m s/rad", "derivative gain Kd (Kd I on every joint)")
+
+
+def _qd() -> Any:
+    return param(QD_REPORT, "vector6", -_TWO_PI, _TWO_PI, "rad", "joint set-point qd")
+
+
+@dataclass(frozen=True)
+class PDParams(ControllerParams):
+    """Gains and set-point of the PD family (section 4.1.1)."""
+
+    kp: float = _kp()
+    kd: float = _kd()
+    qd: tuple[float, ...] = _qd()
+
+
+@dataclass(frozen=True)
+class PDInexactParams(ControllerParams):
+    """PD + scaled gravity (section 4.1.3)."""
+
+    kp: float = _kp()
+    kd: float = _kd()
+    qd: tuple[float, ...] = _qd()
+    gravity_scale: float = param(
+        0.9,
+        "float",
+        0.0,
+        2.0,
+        "",
+        "factor s of the compensated gravity g_hat = s g(q) (0.9: a 10 % error)",
+    )
+
+
+@dataclass(frozen=True)
+class PIDParams(ControllerParams):
+    """PID without gravity compensation (section 4.1.5)."""
+
+    kp: float = _kp()
+    kd: float = _kd()
+    ki: float = param(50.0, "float", 0.0, 1e5, "N m/(rad s)", "integral gain Ki")
+    qd: tuple[float, ...] = _qd()
+
+
+@dataclass(frozen=True)
+class ILCParams(ControllerParams):
+    """Iterative learning of gravity compensation (section 4.1.6)."""
+
+    kp: float = _kp()
+    kd: float = _kd()
+    gamma: float = param(3.0, "float", 0.01, 100.0, "", "gain factor gamma of the PD action")
+    period: float = param(
+        2.5, "float", 0.01, 1000.0, "s", "time between updates of the feedforward u_hat"
+    )
+    qd: tuple[float, ...] = _qd()
+
+
+class _Regulation(Controller):
+    """Shared target handling: a constant ``qd`` (parameter, or the reference override)."""
+
+    _qd: F64
+
+    def resolve_reference(self, q0: F64, reference: Any) -> JointTarget:
+        if reference is None:
+            qd = np.array(self.params.qd)
+        else:
+            qd = joint_vector(reference, "reference (qd)")
+        self._qd = qd
+        return JointTarget(qd=qd)
+
+
+def _info(  # noqa: PLR0917
+    cls_id: str,
+    section: str,
+    title: str,
+    law: str,
+    params: type[ControllerParams],
+    model_based: bool,
+    description: str,
+    states: tuple[str, ...] = (),
+) -> ControllerInfo:
+    return ControllerInfo(
+        id=cls_id,
+        family="regulation",
+        section=section,
+        title=title,
+        law=law,
+        params=params.declarations(),
+        model_based=model_based,
+        reference="joint_setpoint",
+        description=description,
+        states=states,
+    )
+
+
+class PD(_Regulation):
+    """PD without gravity compensation (section 4.1.1): ``u = Kp (qd - q) - Kd dq``.
+
+    Leaves the steady-state offset solving ``Kp (qd - q) = g(q)``.
+    """
+
+    Params = PDParams
+    info = _info(
+        "pd",
+        "4.1.1",
+        "PD, no gravity compensation",
+        r"u = K_P (q_d - q) - K_D \dot q",
+        PDParams,
+        False,
+        "Joint PD. At rest Kp (qd - q) = g(q): an offset of about Kp^-1 g(qd) remains.",
+    )
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        p = self.params
+        return p.kp * (self._qd - q) - p.kd * dq
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        p = self.params
+        return -p.kp * _EYE, -p.kd * _EYE, np.zeros((6, 0))
+
+
+class PDGravity(_Regulation):
+    """PD with exact gravity compensation (section 4.1.2): ``u = Kp e - Kd dq + g_hat(q)``.
+
+    ``g_hat`` is the controller model's gravity (exact when the model is the plant's).
+    """
+
+    Params: ClassVar[type[ControllerParams]] = PDParams
+    info = _info(
+        "pd_gravity",
+        "4.1.2",
+        "PD + gravity compensation",
+        r"u = K_P (q_d - q) - K_D \dot q + \hat g(q)",
+        PDParams,
+        True,
+        "Joint PD plus the model's gravity g_hat(q). With an exact model q -> qd globally.",
+    )
+    _scale: ClassVar[float] = 1.0
+
+    def _s(self) -> float:
+        return self._scale
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        p = self.params
+        u = p.kp * (self._qd - q) - p.kd * dq
+        return u + self._s() * self._gravity(q)
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        p = self.params
+        tq = self._s() * self._gravity_gradient(q) - p.kp * _EYE
+        return tq, -p.kd * _EYE, np.zeros((6, 0))
+
+
+class PDGravityInexact(PDGravity):
+    """PD with inexact gravity (section 4.1.3): ``u = Kp e - Kd dq + s g_hat(q)``.
+
+    The report "multiplies the output of the G block by 10 %", which reads either as
+    ``s = 0.1`` or as a 10 % error; the factor is the parameter ``gravity_scale`` (default 0.9,
+    a 10 % error). The offset solves ``Kp (qd - q) = g(q) - s g_hat(q)``.
+    """
+
+    Params = PDInexactParams
+    info = _info(
+        "pd_gravity_inexact",
+        "4.1.3",
+        "PD + inexact gravity compensation",
+        r"u = K_P (q_d - q) - K_D \dot q + s\,\hat g(q)",
+        PDInexactParams,
+        True,
+        "Joint PD plus a scaled gravity s g_hat(q): the offset solves "
+        "Kp (qd - q) = g(q) - s g_hat(q), about (1 - s) Kp^-1 g(qd).",
+    )
+
+    def _s(self) -> float:
+        return float(self.params.gravity_scale)
+
+
+class PDGravityDesired(_Regulation):
+    """PD with gravity at the set-point (section 4.1.4): ``u = Kp e - Kd dq + g_hat(qd)``.
+
+    Converges to ``qd`` when ``lambda_min(Kp) > alpha``, ``alpha`` bounding ``||dg/dq||``
+    (Tomei 1991); see :func:`ilc_bound` for alpha.
+    """
+
+    Params = PDParams
+    info = _info(
+        "pd_gravity_desired",
+        "4.1.4",
+        "PD + gravity at the set-point",
+        r"u = K_P (q_d - q) - K_D \dot q + \hat g(q_d)",
+        PDParams,
+        True,
+        "Joint PD plus the constant g_hat(qd); converges to qd when Kp > alpha.",
+    )
+    _gd: F64
+
+    def reset(self, q0: F64, dq0: F64, reference: Any = None) -> None:
+        super().reset(q0, dq0, reference)
+        self._gd = self.dyn.gravity_unchecked(self._qd)
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        p = self.params
+        return p.kp * (self._qd - q) - p.kd * dq + self._gd
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        p = self.params
+        return -p.kp * _EYE, -p.kd * _EYE, np.zeros((6, 0))
+
+
+class PID(_Regulation):
+    """PID without gravity compensation (section 4.1.5).
+
+    ``u = Kp (qd - q) + Ki z - Kd dq`` with the state ``z = int_0^t (qd - q) dt`` (6,),
+    ``z(0) = 0``.
+    """
+
+    Params = PIDParams
+    n_states = 6
+    info = _info(
+        "pid",
+        "4.1.5",
+        "PID, no gravity compensation",
+        r"u = K_P (q_d - q) + K_I \int_0^t (q_d - q)\,d\tau - K_D \dot q",
+        PIDParams,
+        False,
+        "Joint PID; the integral state z = int (qd - q) dt learns g(qd): zero offset.",
+        ("z: integral of qd - q [rad s] (continuous, 6)",),
+    )
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        p = self.params
+        return p.kp * (self._qd - q) + p.ki * z - p.kd * dq
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        p = self.params
+        return -p.kp * _EYE, -p.kd * _EYE, p.ki * _EYE
+
+    def state_derivative(self, t: float, q: F64, dq: F64, z: F64) -> F64:
+        return self._qd - q
+
+    def state_jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        return -_EYE, np.zeros((6, 6)), np.zeros((6, 6))
+
+
+class ILCGravity(_Regulation):
+    """Iterative learning of gravity compensation (section 4.1.6; De Luca and Panzieri).
+
+    ``u = gamma Kp (qd - q) - Kd dq + u_hat_{i-1}`` during iteration i, and at the end of
+    each iteration (every ``period`` seconds) ``u_hat_i = gamma Kp (qd - q_i) + u_hat_{i-1}``,
+    ``u_hat_0 = 0``. At a steady state ``u_hat_i = g(q_i)``: the scheme learns ``g(qd)``.
+    Discrete memory: ``u_hat`` (6,) and the iteration counter.
+    """
+
+    Params = ILCParams
+    info = _info(
+        "ilc_gravity",
+        "4.1.6",
+        "Iterative learning of gravity compensation",
+        r"u = \gamma K_P (q_d - q) - K_D \dot q + \hat u_{i-1},\quad "
+        r"\hat u_i = \gamma K_P (q_d - q_i) + \hat u_{i-1},\ \hat u_0 = 0",
+        ILCParams,
+        False,
+        "PD plus a feedforward u_hat updated every period; converges to qd when "
+        "lambda_min(Kp) > alpha and gamma >= 2 (De Luca and Panzieri).",
+        ("u_hat: learnt feedforward [N m] (discrete, 6)", "iteration: update counter"),
+    )
+
+    u_hat: F64
+    iteration: int
+
+    def reset(self, q0: F64, dq0: F64, reference: Any = None) -> None:
+        super().reset(q0, dq0, reference)
+        self.u_hat = np.zeros(6)
+        self.iteration = 0
+
+    def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
+        p = self.params
+        g = p.gamma * p.kp
+        return g * (self._qd - q) - p.kd * dq + self.u_hat
+
+    def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
+        p = self.params
+        return (
+            -p.gamma * p.kp * _EYE,
+            -p.kd * _EYE,
+            np.zeros((6, 0)),
+        )
+
+    def update_times(self, duration: float) -> tuple[float, ...]:
+        period = float(self.params.period)
+        n = int(math.floor(duration / period + 1e-9))
+        return tuple(k * period for k in range(1, n + 1) if k * period < duration - 1e-12)
+
+    def update(self, t: float, q: F64, dq: F64, z: F64) -> dict[str, Any]:
+        p = self.params
+        e = self._qd - q
+        self.u_hat = p.gamma * p.kp * e + self.u_hat
+        self.iteration += 1
+        return {
+            "iteration": self.iteration,
+            "error": e.tolist(),
+            "error_norm": float(np.linalg.norm(e)),
+            "speed_norm": float(np.linalg.norm(dq)),
+            "u_hat": self.u_hat.tolist(),
+        }
+
+    def run_info(self, plant: UR5Params) -> dict[str, Any]:
+        p = self.params
+        bound = ilc_bound(plant, gamma=p.gamma)
+        return {"ilc_bound": bound.to_dict(kp=p.kp)}
+
+
+# -- the ILC bound --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ILCBound:
+    """The gravity-gradient bound and the minimal Kp of De Luca and Panzieri's ILC scheme.
+
+    Theorem (A. De Luca, S. Panzieri, "A simple iterative scheme for learning gravity
+    compensation in robot arms", 1993; also De Luca's Robotics 2 notes, "Iterative learning
+    for gravity compensation"): with diagonal ``Kp > 0``, ``Kd > 0``, the conditions
+
+        (a) ``lambda_min(Kp) > alpha``, ``alpha >= ||dg/dq||`` on the whole workspace,
+        (b) ``gamma >= 2``,
+
+    guarantee that the sequence of steady states ``q_i`` converges to ``qd`` from anywhere.
+    So ``kp_min = alpha`` for every ``gamma >= 2``. The proof gives the contraction
+    ``||qd - q_i|| <= alpha / (gamma lambda_min(Kp) - alpha) ||qd - q_{i-1}||`` (ratio
+    :meth:`contraction`), which is below one as soon as ``gamma Kp > 2 alpha``; (a) and (b)
+    are sufficient, not necessary.
+
+    Attributes:
+        alpha: max over the sampled workspace of ``||dg/dq||_2`` [N m/rad].
+        kp_min: the theorem's minimal ``lambda_min(Kp)`` (= alpha) [N m/rad].
+        gamma: the gamma the bound was asked for.
+        gamma_min: 2, condition (b).
+        q_argmax: (6,) the configuration where the maximum was found [rad].
+        samples: the number of random configurations sampled before local maximisation.
+    """
+
+    alpha: float
+    kp_min: float
+    gamma: float
+    gamma_min: float
+    q_argmax: tuple[float, ...]
+    samples: int
+
+    def satisfied(self, kp: float) -> bool:
+        """Conditions (a) and (b) for ``Kp = kp I``."""
+        return bool(kp > self.kp_min and self.gamma >= self.gamma_min)
+
+    def contraction(self, kp: float) -> float | None:
+        """The proof's ratio ``alpha / (gamma kp - alpha)``; None when ``gamma kp <= alpha``."""
+        den = self.gamma * kp - self.alpha
+        return None if den <= 0 else self.alpha / den
+
+    def to_dict(self, kp: float | None = None) -> dict[str, Any]:
+        """JSON-friendly view; with ``kp``, whether it satisfies the bound."""
+        out: dict[str, Any] = {
+            "alpha": self.alpha,
+            "kp_min": self.kp_min,
+            "gamma": self.gamma,
+            "gamma_min": self.gamma_min,
+            "q_argmax": list(self.q_argmax),
+            "samples": self.samples,
+            "source": "De Luca and Panzieri (1993): lambda_min(Kp) > alpha and gamma >= 2",
+        }
+        if kp is not None:
+            out["kp"] = kp
+            out["satisfied"] = self.satisfied(kp)
+            out["contraction"] = self.contraction(kp)
+        return out
+
+
+def ilc_bound(
+    params: UR5Params | None = None, gamma: float = 3.0, samples: int = 2000, seed: int = 0
+) -> ILCBound:
+    """alpha = max_q ||dg/dq(q)||_2 over the workspace, and the ILC bound (:class:`ILCBound`).
+
+    ``dg/dq`` is Pinocchio's ``computeGeneralizedGravityDerivatives`` on ``params``' model
+    (it is the Hessian of the potential, so symmetric and its 2-norm is its largest absolute
+    eigenvalue). The maximum is taken over ``samples`` seeded uniform configurations in
+    ``[-pi, pi)^6`` (g is 2 pi-periodic; q1 and q6 do not change it), then refined by local
+    maximisation (Nelder-Mead) from the best five.
+    """
+    p = UR5Params() if params is None else params
+    if not isinstance(p, UR5Params):
+        raise InvalidParameterError(f"params must be a UR5Params, got {type(p).__name__}")
+    try:
+        gamma_f = float(gamma)
+        n = int(samples)
+    except (TypeError, ValueError):
+        raise InvalidParameterError("gamma must be a number and samples an integer") from None
+    if not math.isfinite(gamma_f) or gamma_f <= 0:
+        raise InvalidParameterError(f"gamma must be positive, got {gamma!r}")
+    if n < 1 or n > 10**6:
+        raise InvalidParameterError(f"samples must lie in [1, 1e6], got {samples!r}")
+    return _ilc_bound(p, gamma_f, n, int(seed))
+
+
+@lru_cache(maxsize=32)
+def _ilc_bound(p: UR5Params, gamma: float, samples: int, seed: int) -> ILCBound:
+    from ..dynamics import RigidBodyModel
+
+    dyn = RigidBodyModel(p)
+    model, data = dyn.model, dyn.model.createData()
+    dgdq = pin.computeGeneralizedGravityDerivatives
+
+    def norm(q: F64) -> float:
+        G = dgdq(model, data, q)
+        return float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (G + G.T)))))
+
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(-math.pi, math.pi, size=(samples, 6))
+    values = np.array([norm(q) for q in Q])
+    best_q, best = Q[int(np.argmax(values))], float(values.max())
+    for k in np.argsort(values)[-5:]:
+        res = minimize(
+            lambda x: -norm(x),
+            Q[k],
+            method="Nelder-Mead",
+            options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 4000},
+        )
+        if -res.fun > best:
+            best, best_q = float(-res.fun), np.asarray(res.x)
+    wrapped = (best_q + math.pi) % (2 * math.pi) - math.pi
+    return ILCBound(
+        alpha=best,
+        kp_min=best,
+        gamma=gamma,
+        gamma_min=2.0,
+        q_argmax=tuple(float(x) for x in wrapped),
+        samples=samples,
+    )
