@@ -27,6 +27,24 @@ def test_fk_matches_official_urdf(robot, urdf_model, rng) -> None:
         np.testing.assert_allclose(RZ_PI @ T, ref, atol=1e-12)
 
 
+def test_single_configuration_fk_matches_official_urdf(robot, urdf_model, rng) -> None:
+    """The one-configuration fast path, separately from the batched closed form."""
+    model, data, tool0 = urdf_model
+    for q in rng.uniform(-2 * np.pi, 2 * np.pi, size=(100, 6)):
+        pin.framesForwardKinematics(model, data, q)
+        np.testing.assert_allclose(RZ_PI @ robot.fk(q), data.oMf[tool0].homogeneous, atol=1e-12)
+
+
+def test_large_batch_fk_matches_official_urdf(robot, urdf_model, rng) -> None:
+    """Batches above 4096 come back as a view of a transposed buffer: same numbers."""
+    model, data, tool0 = urdf_model
+    qs = rng.uniform(-np.pi, np.pi, size=(5000, 6))
+    ours = robot.fk(qs)
+    for i in range(0, 5000, 250):
+        pin.framesForwardKinematics(model, data, qs[i])
+        np.testing.assert_allclose(RZ_PI @ ours[i], data.oMf[tool0].homogeneous, atol=1e-12)
+
+
 def test_frames_end_at_fk(robot, rng) -> None:
     qs = rng.uniform(-np.pi, np.pi, size=(5, 3, 6))
     np.testing.assert_allclose(robot.frames(qs)[..., 6, :, :], robot.fk(qs), atol=1e-14)
