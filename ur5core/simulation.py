@@ -555,6 +555,12 @@ class Simulation:
         self._wall = time.perf_counter() - t_start
 
     def _diverge(self, reason: str) -> None:
+        if self.control_rate is not None:
+            reason += (
+                f" (controller sampled at {self.control_rate:g} Hz with zero-order hold: a "
+                "sampled loop is unstable when Kd T exceeds about twice the smallest joint "
+                "inertia; add plant armature or raise control_rate)"
+            )
         if self._status is RunStatus.COMPLETED:
             self._status = RunStatus.DIVERGED
             self._reason = reason

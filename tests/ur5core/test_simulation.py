@@ -1,0 +1,171 @@
+"""The closed-loop simulator: streaming, accuracy, divergence, cancellation, digital control."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import numpy as np
+import pytest
+
+import ur5core
+from ur5core import controllers as C
+from ur5core import scenarios
+from ur5core.params import UR5Params
+from ur5core.simulation import ARRAY_KEYS, RunStatus, Simulation
+
+
+def test_chunks_equal_the_one_shot_run() -> None:
+    # ILC: discrete updates restart the integration at 2.5 s and 5 s inside the run.
+    one = scenarios.run("4.1.6", duration=6.0)
+    sim = scenarios.build("4.1.6", duration=6.0)
+    chunks = list(sim.chunks(chunk_duration=0.37))
+    assert len(chunks) > 10
+    starts = [c.start_index for c in chunks]
+    sizes = [c.arrays["t"].shape[0] for c in chunks]
+    assert starts == list(np.cumsum([0, *sizes[:-1]]))
+    progress = [c.progress for c in chunks]
+    assert progress == sorted(progress) and progress[-1] == 1.0
+    streamed = {k: np.concatenate([c.arrays[k] for c in chunks]) for k in chunks[0].arrays}
+    for k, v in one.arrays().items():
+        np.testing.assert_array_equal(streamed[k], v, err_msg=k)
+    assert sim.result().status is RunStatus.COMPLETED
+    np.testing.assert_array_equal(sim.result().q, one.q)
+    assert [e.t for e in one.events] == [2.5, 5.0]
+
+
+def test_run_arrays_and_metadata(robot: ur5core.UR5) -> None:
+    run = ur5core.simulate(robot, C.make("pd"), duration=0.5, output_rate=200.0)
+    assert run.status == "completed" and run.reason is None and run.t_end == 0.5
+    arrays = run.arrays()
+    assert tuple(arrays)[: len(ARRAY_KEYS)] == ARRAY_KEYS
+    n = 101
+    np.testing.assert_allclose(run.t, np.arange(n) / 200.0)
+    for k in ("q", "dq", "tau", "qd", "dqd", "e"):
+        assert arrays[k].shape == (n, 6)
+    assert run.p.shape == run.p_d.shape == (n, 3)
+    np.testing.assert_allclose(run.e, run.qd - run.q)
+    np.testing.assert_allclose(run.p, robot.fk(run.q)[:, :3, 3], atol=1e-12)
+    # tau is the law applied to the output state.
+    np.testing.assert_allclose(run.tau, 300.0 * (run.qd - run.q) - 20.0 * run.dq, atol=1e-9)
+    meta = json.loads(json.dumps(run.to_dict()))
+    assert meta["config"]["controller"] == "pd" and meta["status"] == "completed"
+    assert meta["info"]["dynamics_evaluations"] > 0
+
+
+@pytest.mark.parametrize("sid", ["4.1.6", "4.2.4", "4.3.3"])
+def test_accuracy_against_tighter_tolerances(sid: str) -> None:
+    """Every sample within 1e-6 rad of a run at tolerances 1e-4 times tighter."""
+    sc = scenarios.get(sid)
+    duration = min(sc.duration, 6.0)
+    run = scenarios.run(sid, duration=duration)
+    rtol, atol = run.config["rtol"], run.config["atol"]
+    ref = scenarios.run(sid, duration=duration, rtol=rtol * 1e-4, atol=atol * 1e-4)
+    assert np.max(np.abs(run.q - ref.q)) < 1e-6
+
+
+def test_diverging_gains_end_as_diverged(robot: ur5core.UR5) -> None:
+    # PID with Ki far above Kp Kd / M: the integral loop is unstable.
+    run = ur5core.simulate(robot, C.make("pid", ki=1e5), duration=10.0)
+    assert run.status is RunStatus.DIVERGED
+    assert "t = " in run.reason and run.t_end < 10.0
+    assert run.t.shape[0] == run.q.shape[0] >= 1
+    assert np.all(np.isfinite(run.q)) and run.t[-1] <= run.t_end
+    json.dumps(run.to_dict())
+
+
+def test_sampled_controller_without_motor_inertia_diverges(robot: ur5core.UR5) -> None:
+    # Kd T / I_wrist3 = 20 * 1e-3 / 1.3e-4 = 150 >> 2: the sampled damping loop is unstable.
+    run = ur5core.simulate(robot, C.make("pd_gravity"), duration=2.0, control_rate=1000.0)
+    assert run.status == "diverged" and "1000 Hz" in run.reason
+
+
+def test_sampled_controller_with_armature_is_stable() -> None:
+    plant = UR5Params(armature=[0.4, 0.4, 0.4, 0.1, 0.1, 0.1])
+    robot = ur5core.UR5(plant)
+    ctrl = C.make("pd_gravity", model=plant)
+    run = ur5core.simulate(robot, ctrl, duration=1.0, control_rate=1000.0)
+    cont = ur5core.simulate(robot, C.make("pd_gravity", model=plant), duration=1.0)
+    assert run.status == "completed"
+    assert np.all(np.isfinite(run.tau))
+    # With the reflected inertia the sampled loop stays close to the continuous one.
+    assert np.max(np.abs(run.q - cont.q)) < 0.05
+    assert np.max(np.abs(run.e[-1])) < np.max(np.abs(run.e[0]))
+
+
+def test_zero_order_hold_holds_the_torque(robot: ur5core.UR5) -> None:
+    plant = UR5Params(armature=[0.4, 0.4, 0.4, 0.1, 0.1, 0.1])
+    run = ur5core.simulate(
+        ur5core.UR5(plant), C.make("pd", kd=20.0), duration=0.1, control_rate=100.0
+    )
+    tau = run.tau  # output at 1 kHz, control at 100 Hz: ten equal samples per period
+    assert np.all(tau[0:10] == tau[0]) and not np.allclose(tau[10], tau[0])
+
+
+def test_torque_limits_clip(robot: ur5core.UR5) -> None:
+    run = ur5core.simulate(robot, C.make("pd", kp=3000.0), duration=0.5, torque_limits=True)
+    assert run.status == "completed"
+    assert np.all(np.abs(run.tau) <= robot.params.tau_max + 1e-9)
+    assert run.metrics.saturated
+
+
+def test_cancel_from_another_thread(robot: ur5core.UR5) -> None:
+    sim = Simulation(robot, C.make("pd_gravity"), duration=10.0)
+    it = sim.chunks(chunk_duration=0.2)
+    first = next(it)
+    assert first.start_index == 0
+    threading.Thread(target=sim.cancel).start()
+    run = sim.result()
+    assert run.status is RunStatus.CANCELLED and run.t_end < 10.0
+    assert "cancelled" in run.reason
+    assert run.t.shape[0] == run.tau.shape[0] > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"duration": -1.0},
+        {"duration": 1e6},
+        {"q0": [0.0] * 5},
+        {"q0": [np.nan] * 6},
+        {"output_rate": 0.0},
+        {"control_rate": -5.0},
+        {"plant": "heavy"},
+        {"method": "RK4"},
+        {"reference": [0.1, 0.2]},
+    ],
+)
+def test_bad_arguments_raise(robot: ur5core.UR5, kwargs: dict) -> None:
+    with pytest.raises(ur5core.UR5Error):
+        ur5core.simulate(robot, C.make("pd"), **kwargs)
+
+
+def test_reference_override(robot: ur5core.UR5) -> None:
+    qd = np.array([0.2, -0.5, 0.4, 0.0, 0.3, 0.1])
+    run = ur5core.simulate(robot, C.make("pd_gravity"), duration=5.0, reference=qd)
+    np.testing.assert_allclose(run.qd[-1], qd)
+    assert np.max(np.abs(run.q[-1] - qd)) < 1e-4
+    p_d = np.array([0.3, -0.2, 0.4])
+    run = ur5core.simulate(robot, C.make("task_p_joint_d"), duration=3.0, reference=p_d)
+    assert np.isnan(run.qd).all() and np.linalg.norm(run.p[-1] - p_d) < 1e-3
+    traj = ur5core.trajectory.JointInterpolation(np.zeros(6), qd, 2.0, "cubic")
+    run = ur5core.simulate(robot, C.make("fbl_pd"), duration=3.0, reference=traj)
+    np.testing.assert_allclose(run.qd, traj.evaluate(run.t)[0], atol=1e-12)
+    assert np.max(np.abs(run.e)) < 1e-6  # exact model: exact tracking
+
+
+def test_stiffness_is_real(robot: ur5core.UR5) -> None:
+    """The closed loop has a pole near -Kd / I_wrist3: explicit 1 ms steps cannot work."""
+    ctrl = C.make("pd_gravity")
+    ctrl.reset(np.zeros(6), np.zeros(6))
+    q = np.zeros(6)
+
+    def f(y: np.ndarray) -> np.ndarray:
+        tau = ctrl.torque(0.0, y[:6], y[6:], np.zeros(0))
+        return np.r_[y[6:], robot.forward_dynamics(y[:6], y[6:], tau)]
+
+    y0 = np.r_[q, np.zeros(6)]
+    h = 1e-7
+    A = np.column_stack([(f(y0 + h * e) - f(y0 - h * e)) / (2 * h) for e in np.eye(12)])
+    fastest = np.min(np.linalg.eigvals(A).real)
+    assert -3e5 < fastest < -1e5
