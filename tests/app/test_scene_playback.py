@@ -1,0 +1,160 @@
+"""Replaying a run: the clip from the run service's arrays, and the scene playing it.
+
+The clip is checked against independent facts (the flange trail against Pinocchio on the
+official URDF; interpolation against the linear formula on an analytic signal). The scene
+replays runs launched through the app's real run service, from REST and from its own Run
+button.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from fastapi.testclient import TestClient
+
+from app.config import Settings
+from app.main import create_app
+from app.scene.playback import PlaybackError, clip_from_run
+
+RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def analytic_run(n: int = 201):
+    t = np.linspace(0.0, 2.0, n)
+    q = np.stack([0.3 * np.sin(t * (k + 1)) + 0.1 * k for k in range(6)], axis=1)
+    qd = np.tile(np.linspace(0.1, 0.6, 6), (n, 1))
+    p_d = np.tile([0.1, 0.2, 0.3], (n, 1))
+    record = {"status": "completed", "config": {"controller": "task_pd", "params": {}}}
+    return record, {"t": t, "q": q, "qd": qd, "p_d": p_d}
+
+
+def test_clip_trail_is_the_flange_path_of_the_official_urdf(robot, urdf_path) -> None:
+    record, data = analytic_run()
+    clip = clip_from_run("r1", record, data, robot)
+    model = pin.buildModelFromUrdf(str(urdf_path))
+    pdata = model.createData()
+    tool0 = model.getFrameId("tool0")
+    for i in range(0, len(data["t"]), 25):
+        pin.framesForwardKinematics(model, pdata, data["q"][i])
+        ref = (RZ_PI.T @ pdata.oMf[tool0].homogeneous)[:3, 3]  # back to our base frame
+        np.testing.assert_allclose(clip.trail[i], ref, atol=1e-12)
+    assert clip.duration == pytest.approx(2.0)
+    assert clip.title == "task_pd"
+
+
+def test_clip_interpolates_linearly_between_samples(robot) -> None:
+    record, data = analytic_run()
+    clip = clip_from_run("r1", record, data, robot)
+    t, q = data["t"], data["q"]
+    for time_ in (0.0, 0.013, 0.77, 1.999, 2.0):
+        i = min(np.searchsorted(t, time_, side="right") - 1, len(t) - 2)
+        w = (time_ - t[i]) / (t[i + 1] - t[i])
+        got, desired, target = clip.sample(time_)
+        np.testing.assert_allclose(got, (1 - w) * q[i] + w * q[i + 1], atol=1e-12)
+        np.testing.assert_allclose(desired, data["qd"][0])
+        np.testing.assert_allclose(target, [0.1, 0.2, 0.3])
+    # Outside the run: clamped to its ends.
+    np.testing.assert_allclose(clip.sample(-1.0)[0], q[0])
+    np.testing.assert_allclose(clip.sample(9.0)[0], q[-1])
+
+
+def test_clip_refuses_what_cannot_be_replayed(robot) -> None:
+    record, data = analytic_run()
+    with pytest.raises(PlaybackError, match="no run"):
+        clip_from_run("x", None, None, robot)
+    with pytest.raises(PlaybackError, match="no data"):
+        clip_from_run("x", {"status": "queued"}, None, robot)
+    with pytest.raises(PlaybackError, match=r"\(N, 6\)"):
+        clip_from_run("x", record, {"t": data["t"], "q": data["q"][:, :5]}, robot)
+    # Desired joints that are NaN (e.g. a Cartesian run) mean "no desired pose".
+    nan = dict(data, qd=np.full_like(data["qd"], np.nan))
+    assert clip_from_run("x", record, nan, robot).q_desired is None
+
+
+def wait_done(client, rid: str, timeout: float = 120.0) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rec = client.get(f"/api/runs/{rid}").json()
+        if rec["status"] not in ("queued", "running"):
+            return rec
+        time.sleep(0.2)
+    raise AssertionError(f"run {rid} did not finish in {timeout} s")
+
+
+@pytest.fixture(scope="module")
+def app_client(tmp_path_factory):
+    settings = Settings(
+        host="127.0.0.1", scene_port=0, data_dir=tmp_path_factory.mktemp("scene_runs")
+    )
+    app = create_app(settings)
+    with TestClient(app) as client:
+        yield app, client
+
+
+def test_scene_replays_a_run_started_over_rest(app_client, robot) -> None:
+    app, client = app_client
+    r = client.post("/api/runs", json={"controller": "pd_gravity", "duration": 1.0})
+    assert r.status_code == 202, r.text
+    rid = r.json()["id"]
+    assert wait_done(client, rid)["status"] == "completed"
+
+    r = client.post("/api/scene/playback", json={"run_id": rid})
+    assert r.status_code == 200, r.text
+    pb = r.json()["playback"]
+    assert r.json()["mode"] == "playback" and pb["run_id"] == rid and pb["playing"] is True
+
+    scene = app.state.scene
+    data = app.state.runs.data(rid)
+    with scene._lock:  # noqa: SLF001 - look at what the scene draws at a chosen time
+        scene.playing = False
+        scene.play_time = 0.5
+        scene._draw_playback()  # noqa: SLF001
+        link6 = scene.drawing.link_frames[6]
+        shown = np.asarray(link6.position)
+    i = int(np.argmin(np.abs(data["t"] - 0.5)))
+    np.testing.assert_allclose(shown, robot.fk(data["q"][i])[:3, 3], atol=5e-3)
+
+    # Any gesture goes back to the interactive robot.
+    scene.set_joints(np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.0]))
+    assert client.get("/api/scene").json()["state"]["mode"] == "interactive"
+
+
+def test_scene_run_button_launches_through_the_run_service(app_client) -> None:
+    app, client = app_client
+    scene = app.state.scene
+    ids = [c[1].id for c in scene.controllers]
+    assert len(ids) == 13 and len(set(ids)) == 13
+    families = [c[1].family for c in scene.controllers]
+    assert families == sorted(families, key=["regulation", "tracking", "cartesian"].index)
+    label = next(lbl for lbl, info in scene.controllers if info.id == "task_pd")
+    scene.ctrl_dd.value = label  # as a user picking it
+    assert {"kp", "kd"} <= set(scene.param_inputs)
+    scene.param_inputs["kp"].value = 150.0
+    scene.duration.value = 1.0
+    before = {item["id"] for item in client.get("/api/runs").json()["items"]}
+    scene._submit_run()  # noqa: SLF001 - what the Run button's callback does
+    rid = scene.run_id_txt.value
+    assert rid and rid not in before
+    listed = {item["id"] for item in client.get("/api/runs").json()["items"]}
+    assert rid in listed  # stored: the dashboard's history shows it
+    rec = wait_done(client, rid)
+    assert rec["request"]["params"]["kp"] == 150.0
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        state = client.get("/api/scene").json()["state"]
+        if state["playback"] and state["playback"]["run_id"] == rid:
+            break
+        time.sleep(0.2)
+    assert state["mode"] == "playback" and state["playback"]["run_id"] == rid
+    assert scene.target_point.visible  # a Cartesian run shows its target point
+
+
+def test_playback_endpoint_errors(app_client) -> None:
+    _, client = app_client
+    r = client.post("/api/scene/playback", json={"run_id": "does-not-exist"})
+    assert r.status_code == 404
+    r = client.post("/api/scene/playback", json={})
+    assert r.status_code == 422 and "run_id" in r.text
