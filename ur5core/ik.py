@@ -209,12 +209,43 @@ def _wrap_inplace(x: NDArray[np.float64], offset: float) -> None:
     x -= tmp
 
 
+#: Poses per chunk of the batched solver: the intermediates of a chunk stay in cache.
+CHUNK = 4096
+
+
 def _ik_batch(
     params: UR5Params, T: NDArray[np.float64], q6_ref: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Vectorised solver on (N, 4, 4).
+    """Vectorised solver on (N, 4, 4), chunk by chunk (several times faster than one pass
+    over 1e5 poses, whose temporaries would each be a trip to main memory)."""
+    n = T.shape[0]
+    out = np.empty((n, 8, 6))
+    valid = np.empty((n, 8), dtype=bool)
+    bad = 0
+    for i0 in range(0, n, CHUNK):
+        i1 = min(n, i0 + CHUNK)
+        Tt = T[i0:i1].reshape(i1 - i0, 16).T.copy().reshape(4, 4, i1 - i0)
+        bad += _count_non_rigid(Tt)
+        if not bad:
+            _ik_chunk(params, Tt, q6_ref[i0:i1], out[i0:i1], valid[i0:i1])
+    if bad:
+        raise InvalidParameterError(
+            f"T must be a rigid transform (orthonormal, right-handed rotation to {RIGID_TOL:g}, "
+            f"last row 0 0 0 1), but {bad} of the {n} poses are not"
+        )
+    return out, valid
 
-    Axes of the intermediate arrays: (N, shoulder, wrist, elbow), each branch axis of length 2
+
+def _ik_chunk(
+    params: UR5Params,
+    Tt: NDArray[np.float64],
+    q6_ref: NDArray[np.float64],
+    out: NDArray[np.float64],
+    valid: NDArray[np.bool_],
+) -> None:
+    """Solve the transposed poses ``Tt`` (4, 4, n) into ``out`` (n, 8, 6), ``valid`` (n, 8).
+
+    Axes of the intermediate arrays: (n, shoulder, wrist, elbow), each branch axis of length 2
     (0: factor >= 0, 1: factor < 0). The two signs of a branch share their trigonometry:
     the negative-s5 wrist has q5 -> -q5, q6 -> q6 + pi, q234 -> q234 + pi, and the
     negative-s3 elbow has q3 -> -q3 with the mirrored offset angle in q2.
@@ -222,13 +253,11 @@ def _ik_batch(
     a2, a3 = float(params.a[1]), float(params.a[2])
     d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
     off = params.theta_offset
-    n = T.shape[0]
-    # Contiguous (N,) component arrays: columns x6, y6, z6 and the position.
-    Tt = T.reshape(n, 16).T.copy().reshape(4, 4, n)
+    n = Tt.shape[2]
+    # Contiguous (n,) component arrays: columns x6, y6, z6 and the position.
     xx, yx, zx, px = Tt[0]
     xy, yy, zy, py = Tt[1]
     xz, yz, zz, pz = Tt[2]
-    _check_rigid_components(Tt)
     # 1. shoulder: the wrist centre p5 satisfies s1 p5x - c1 p5y = d4.
     p5x = px - d6 * zx
     p5y = py - d6 * zy
@@ -292,40 +321,31 @@ def _ik_batch(
     _wrap_inplace(t2, o2)
     _wrap_inplace(t3, o3)
     _wrap_inplace(t4, o4)
-    slots = np.empty((n, 2, 2, 2, 6))
+    slots = out.reshape(n, 2, 2, 2, 6)
     slots[..., 0] = _wrap(t1 - o1)[:, :, None, None]
     slots[..., 1] = t2
     slots[..., 2] = t3
     slots[..., 3] = t4
     slots[..., 4] = _wrap(t5 - o5)[..., None]
     slots[..., 5] = _wrap(t6 - o6)[..., None]
-    out = slots.reshape(n, 8, 6)
-    valid = (reach_s[:, None, None, None] & reach_e[..., None]).repeat(2, axis=3)
-    valid = valid.reshape(n, 8)
-    out[~valid] = np.nan
-    return out, valid
+    ok = (reach_s[:, None, None, None] & reach_e[..., None]).repeat(2, axis=3).reshape(n, 8)
+    valid[...] = ok
+    out[~ok] = np.nan
 
 
-def _check_rigid_components(Tt: NDArray[np.float64]) -> None:
-    """Rigid-transform check on the (4, 4, N) transposed poses (cheap: no matmul)."""
+def _count_non_rigid(Tt: NDArray[np.float64]) -> int:
+    """How many of the (4, 4, n) transposed poses are not rigid transforms (no matmul)."""
     x, y, z = Tt[:3, 0], Tt[:3, 1], Tt[:3, 2]
     err = np.abs(Tt[3, 3] - 1.0)
-    for u, w, target in ((x, x, 1.0), (y, y, 1.0), (z, z, 1.0), (x, y, 0.0), (x, z, 0.0)):
+    for u, w, target in ((x, x, 1.0), (y, y, 1.0), (x, y, 0.0)):
         err = np.maximum(err, np.abs(u[0] * w[0] + u[1] * w[1] + u[2] * w[2] - target))
-    err = np.maximum(err, np.abs(y[0] * z[0] + y[1] * z[1] + y[2] * z[2]))
     for j in range(3):
         err = np.maximum(err, np.abs(Tt[3, j]))
-    # Right-handed: z = x cross y (up to the tolerance).
+    # Right-handed and orthonormal: z = x cross y (with unit, orthogonal x and y).
     err = np.maximum(err, np.abs(x[1] * y[2] - x[2] * y[1] - z[0]))
     err = np.maximum(err, np.abs(x[2] * y[0] - x[0] * y[2] - z[1]))
     err = np.maximum(err, np.abs(x[0] * y[1] - x[1] * y[0] - z[2]))
-    bad = ~(err <= RIGID_TOL)
-    if np.any(bad):
-        n = int(np.count_nonzero(bad))
-        raise InvalidParameterError(
-            f"T must be a rigid transform (orthonormal, right-handed rotation to {RIGID_TOL:g}, "
-            f"last row 0 0 0 1), but {n} of the {bad.size} poses are not"
-        )
+    return int(np.count_nonzero(~(err <= RIGID_TOL)))
 
 
 def _ik_single(params: UR5Params, T: NDArray[np.float64], ref: float) -> IKSolutions:

@@ -84,20 +84,39 @@ _UR_ALPHA = np.array([np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0])
 _STRUCTURE_CACHE: dict[int, tuple[weakref.ref[UR5Params], bool]] = {}
 
 
+#: Configurations per chunk of the batched closed form (its temporaries stay in cache).
+FK_CHUNK = 4096
+
+
 def _fk_closed_form(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``T_base_flange`` of the UR layout in closed form, (..., 4, 4).
+    """``T_base_flange`` of the UR layout in closed form, (..., 4, 4), C-contiguous.
 
     With ``R_0_1 = Rz(t1) Rx(pi/2)`` (columns x1 = (c1, s1, 0), y1 = z0, z1 = (s1, -c1, 0)) and
     ``R_1_6 = Rz(t234) Ry(-t5) Rz(t6)``, the flange origin is
     ``o1 + (a2 c2 + a3 c23 + d5 s234) x1 + (a2 s2 + a3 s23 - d5 c234) y1 + d4 z1 + d6 z6``.
-    Large batches come back as a transposed view of a (4, 4, N) buffer: every entry is then
-    written contiguously, which is about twice as fast as filling an (N, 4, 4) array.
+    Computed chunk by chunk into a (4, 4, chunk) buffer (contiguous writes, in cache) that is
+    then copied into the (N, 4, 4) result.
     """
-    a2, a3 = float(params.a[1]), float(params.a[2])
-    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
     th = q + params.theta_offset
     batch = th.shape[:-1]
     th = th.reshape(-1, 6)
+    n = th.shape[0]
+    out = np.empty((n, 4, 4))
+    buf = np.empty((4, 4, min(n, FK_CHUNK)))
+    buf[3, :3] = 0.0
+    buf[3, 3] = 1.0
+    for i0 in range(0, n, FK_CHUNK):
+        i1 = min(n, i0 + FK_CHUNK)
+        T = buf[:, :, : i1 - i0]
+        _fk_chunk(params, th[i0:i1], T)
+        out[i0:i1] = T.transpose(2, 0, 1)
+    return out.reshape(batch + (4, 4))
+
+
+def _fk_chunk(params: UR5Params, th: NDArray[np.float64], T: NDArray[np.float64]) -> None:
+    """Rows 0..2 of ``T`` (4, 4, m) from DH angles ``th`` (m, 6)."""
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
     t1, t2, t3, t4, t5, t6 = th.T
     t23 = t2 + t3
     t234 = t23 + t4
@@ -113,7 +132,6 @@ def _fk_closed_form(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.flo
     r21 = -s5 * s6
     px = a2 * c2 + a3 * c23 + d5 * s234 + d6 * r02
     pz = d4 + d6 * c5
-    T = np.empty((4, 4, th.shape[0]))
     # world = [x1 y1 z1] @ local: row x = c1 * l0 + s1 * l2, row y = s1 * l0 - c1 * l2.
     T[0, 0] = c1 * r00 + s1 * r20
     T[0, 1] = c1 * r01 + s1 * r21
@@ -127,12 +145,6 @@ def _fk_closed_form(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.flo
     T[2, 1] = c234 * c6 - s234 * c5s6
     T[2, 2] = -s234 * s5
     T[2, 3] = a2 * s2 + a3 * s23 - d5 * c234 + d6 * T[2, 2] + d1
-    T[3, :3] = 0.0
-    T[3, 3] = 1.0
-    out = T.transpose(2, 0, 1)
-    if th.shape[0] <= 4096:
-        out = np.ascontiguousarray(out)
-    return out.reshape(batch + (4, 4))
 
 
 def _fk_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -168,8 +180,8 @@ def fk(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     """Flange pose ``T_base_flange``, shape (..., 4, 4).
 
     Uses the closed form of the UR layout (a few tenths of a microsecond per configuration
-    in a large batch; large batches may come back as a non-contiguous view) and falls back
-    to the product of the DH transforms for any other table.
+    in a large batch) and falls back to the product of the DH transforms for any other
+    table.
 
     Args:
         q: (..., 6) joint angles [rad].

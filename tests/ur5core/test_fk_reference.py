@@ -36,7 +36,7 @@ def test_single_configuration_fk_matches_official_urdf(robot, urdf_model, rng) -
 
 
 def test_large_batch_fk_matches_official_urdf(robot, urdf_model, rng) -> None:
-    """Batches above 4096 come back as a view of a transposed buffer: same numbers."""
+    """Batches of several chunks (4096 configurations each) of the closed form."""
     model, data, tool0 = urdf_model
     qs = rng.uniform(-np.pi, np.pi, size=(5000, 6))
     ours = robot.fk(qs)

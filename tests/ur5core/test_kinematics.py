@@ -132,11 +132,12 @@ def test_frames_chain_the_dh_transforms(robot, rng) -> None:
 
 
 def test_large_batch_is_consistent(robot, rng) -> None:
-    """The large-batch layout (a transposed buffer) gives the same numbers."""
+    """A batch of several chunks gives the same numbers as small batches, C-contiguous."""
     qs = rng.uniform(-np.pi, np.pi, size=(5000, 6))
     T = robot.fk(qs)
     np.testing.assert_allclose(T[::500], robot.fk(qs[::500]), atol=1e-15)
     np.testing.assert_allclose(T[:, 3], np.broadcast_to([0, 0, 0, 1.0], (5000, 4)))
+    assert T.flags["C_CONTIGUOUS"]
 
 
 @settings(max_examples=25, deadline=None)
