@@ -52,7 +52,7 @@ class Settings(BaseSettings):
         default_factory=list, description="Origins allowed by CORS (comma-separated)."
     )
     run_chunk_duration: float = Field(
-        0.25, gt=0, le=10, description="Simulated time per streamed chunk of samples [s]."
+        0.1, gt=0, le=10, description="Simulated time per streamed chunk of samples [s]."
     )
 
     @field_validator("cors_origins", mode="before")

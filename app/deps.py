@@ -16,15 +16,15 @@ from .runs.service import RunService
 __all__ = ["RequireToken", "RobotDep", "RunsDep", "SettingsDep"]
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings  # type: ignore[no-any-return]
 
 
-def get_robot(request: Request) -> ur5core.UR5:
+async def get_robot(request: Request) -> ur5core.UR5:
     return request.app.state.robot  # type: ignore[no-any-return]
 
 
-def get_runs(request: Request) -> RunService:
+async def get_runs(request: Request) -> RunService:
     runs = getattr(request.app.state, "runs", None)
     if runs is None:  # only outside the lifespan (an app that was never started)
         raise HTTPException(503, "the run service is not running")
@@ -34,7 +34,7 @@ def get_runs(request: Request) -> RunService:
 _bearer = HTTPBearer(auto_error=False, description="Needed only when UR5_API_TOKEN is set.")
 
 
-def require_token(
+async def require_token(
     request: Request,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
@@ -21,6 +22,10 @@ def nested(a: NDArray[Any]) -> Any:
 def quaternion_wxyz(T: NDArray[np.float64]) -> NDArray[np.float64]:
     """(..., 4, 4) poses -> (..., 4) unit quaternions w, x, y, z with w >= 0."""
     R = T[..., :3, :3]
+    if R.ndim == 2:  # one pose: Pinocchio's Eigen conversion (about 1 us; scipy's is 60 us)
+        x, y, z, w = pin.Quaternion(np.ascontiguousarray(R)).normalized().coeffs()
+        quat1 = np.array([w, x, y, z])
+        return quat1 if w >= 0 else -quat1
     quat = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
     quat *= np.where(quat[:, :1] < 0, -1.0, 1.0)
     return quat.reshape(R.shape[:-2] + (4,))

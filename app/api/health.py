@@ -10,7 +10,7 @@ router = APIRouter(prefix="/api", tags=["health"])
 
 
 @router.get("/health")
-def health(request: Request) -> dict[str, object]:
+async def health(request: Request) -> dict[str, object]:
     """Whether the service is up, its version, the scene's port and the run workers."""
     scene = getattr(request.app.state, "scene", None)
     runs = getattr(request.app.state, "runs", None)

@@ -6,6 +6,7 @@ Routes translate JSON to arrays and back; :mod:`ur5core` computes.
 from __future__ import annotations
 
 import dataclasses
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -76,6 +77,16 @@ def _target_pose(body: IKRequest) -> np.ndarray:
     return pose_from_position_quaternion(body.position, body.quaternion_wxyz)
 
 
+@lru_cache
+def _branch_labels() -> list[dict[str, str]]:
+    from ur5core.ik import BRANCH_LABELS
+
+    return [
+        {"shoulder": b.shoulder, "wrist": b.wrist, "elbow": b.elbow, "text": b.text}
+        for b in BRANCH_LABELS
+    ]
+
+
 @router.post("/ik")
 async def inverse_kinematics(body: IKRequest, robot: RobotDep) -> IKResponse:
     """The eight closed-form IK branches of a flange pose; slot k is always branch k.
@@ -84,20 +95,14 @@ async def inverse_kinematics(body: IKRequest, robot: RobotDep) -> IKResponse:
     closest to ``q_ref`` (2 pi aware, within limits) when ``q_ref`` is given. A pose out of
     reach is not an error: every slot is then ``valid: false``.
     """
-    from ur5core.ik import BRANCH_LABELS
-
     T = _target_pose(body)
     sol = robot.ik(T, q6_ref=body.q6_ref)
     q, valid = np.asarray(sol.q), np.asarray(sol.valid)
+    labels = _branch_labels()
     solutions = [
         {
             "index": k,
-            "labels": {
-                "shoulder": BRANCH_LABELS[k].shoulder,
-                "wrist": BRANCH_LABELS[k].wrist,
-                "elbow": BRANCH_LABELS[k].elbow,
-                "text": BRANCH_LABELS[k].text,
-            },
+            "labels": labels[k],
             "valid": bool(valid[k]),
             "q": q[k].tolist() if valid[k] else None,
         }

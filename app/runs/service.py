@@ -6,11 +6,12 @@ every run, whoever launched it, shows in the dashboard's history.
 
 from __future__ import annotations
 
+import asyncio
 import itertools
 import logging
 import multiprocessing as mp
+import multiprocessing.connection as mp_connection
 import os
-import queue
 import threading
 import time
 import uuid
@@ -42,8 +43,9 @@ _CANCEL_GRACE = 10.0  # [s] a run that ignores cancel() this long loses its work
 class _Worker:
     index: int
     process: Any
-    inbox: Any
     cancel: Any
+    conn: Any
+    closed: bool = False
     ready: bool = False
     run_id: str | None = None
     failures: int = 0
@@ -117,7 +119,6 @@ class RunService:
         self._pending: deque[str] = deque()
         self._seq = itertools.count(1)
         self._ctx = mp.get_context("spawn")
-        self._outbox: Any = None
         self._workers: list[_Worker] = []
         self._reader: threading.Thread | None = None
         self._stopping = threading.Event()
@@ -130,7 +131,6 @@ class RunService:
         with self._lock:
             if self.started:
                 return
-            self._outbox = self._ctx.Queue()
             self._workers = [self._spawn(i) for i in range(self.settings.workers)]
             self._reader = threading.Thread(target=self._read, name="ur5-runs", daemon=True)
             self._reader.start()
@@ -150,20 +150,23 @@ class RunService:
             self._stopping.set()
             for w in self._workers:
                 try:
-                    w.inbox.put(("stop",))
+                    w.conn.send(("stop",))
                 except (OSError, ValueError):
                     pass
+            busy = [w for w in self._workers if w.run_id is not None]
             for run in list(self._live.values()):
                 self._finish(run, "interrupted", error="the service stopped during the run")
+        for w in busy:
+            w.process.terminate()
         for w in self._workers:
-            if w.run_id is not None:
-                w.process.terminate()
             w.process.join(timeout=3)
             if w.process.is_alive():
                 w.process.kill()
                 w.process.join(timeout=3)
         if self._reader is not None:
             self._reader.join(timeout=3)
+        for w in self._workers:
+            w.conn.close()
         self.store.close()
         self.started = False
 
@@ -188,23 +191,17 @@ class RunService:
         return False
 
     def _spawn(self, index: int) -> _Worker:
-        inbox = self._ctx.Queue()
+        conn, child = self._ctx.Pipe(duplex=True)
         cancel = self._ctx.Value("q", 0, lock=False)
         process = self._ctx.Process(
             target=worker_main,
-            args=(
-                index,
-                inbox,
-                self._outbox,
-                cancel,
-                os.getpid(),
-                self.settings.run_chunk_duration,
-            ),
+            args=(index, child, cancel, os.getpid(), self.settings.run_chunk_duration),
             name=f"ur5-worker-{index}",
             daemon=True,
         )
         process.start()
-        return _Worker(index, process, inbox, cancel)
+        child.close()
+        return _Worker(index, process, cancel, conn)
 
     # -- public API --------------------------------------------------------------------------
 
@@ -309,10 +306,11 @@ class RunService:
         with self._lock:
             run = self._live.get(run_id)
         if run is None:
-            row = self.store.get(run_id)
+            # Reading and decompressing a stored run is blocking work: off the event loop.
+            row = await asyncio.to_thread(self.store.get, run_id)
             if row is None:
                 raise NotFoundError(f"no run {run_id!r}")
-            for event in self._replay(row):
+            for event in await asyncio.to_thread(self._replay, row):
                 if event.id > last_event_id:
                     yield event
             return
@@ -418,7 +416,10 @@ class RunService:
             if w.ready and w.run_id is None and w.process.is_alive():
                 run = self._live[self._pending.popleft()]
                 w.run_id, run.worker = run.id, w.index
-                w.inbox.put(("run", run.seq, run.id, run.spec))
+                try:
+                    w.conn.send(("run", run.seq, run.id, run.spec))
+                except OSError:  # it died just now: _check_workers fails the run
+                    w.closed = True
 
     def _finish(
         self,
@@ -483,18 +484,23 @@ class RunService:
 
     def _read(self) -> None:
         while not self._stopping.is_set():
-            try:
-                msg = self._outbox.get(timeout=0.2)
-            except queue.Empty:
-                self._check_workers()
-                continue
-            except (EOFError, OSError):
-                return
-            try:
-                with self._lock:
-                    self._handle(msg)
-            except Exception:
-                log.exception("run service message %r failed", msg[:3])
+            with self._lock:
+                conns = {w.conn: w for w in self._workers if not w.closed}
+            ready = mp_connection.wait(list(conns), timeout=0.2) if conns else []
+            if not conns:
+                time.sleep(0.2)
+            for conn in ready:
+                try:
+                    msg = conn.recv()  # type: ignore[union-attr]
+                except (EOFError, OSError, ValueError):
+                    conns[conn].closed = True  # the process ended; _check_workers decides
+                    continue
+                try:
+                    with self._lock:
+                        self._handle(msg)
+                except Exception:
+                    log.exception("run service message %r failed", msg[:3])
+            self._check_workers()
 
     def _handle(self, msg: tuple[Any, ...]) -> None:
         kind, index = msg[0], msg[1]
@@ -553,6 +559,7 @@ class RunService:
                     else:
                         self._finish(run, "failed", error="the worker process died")
                 failures = w.failures if not w.ready else 0
+                w.conn.close()
                 self._workers[i] = self._spawn(i)
                 self._workers[i].failures = failures
             self._dispatch()

@@ -3,8 +3,11 @@
 A worker is a ``multiprocessing`` *spawn* process that stays warm (ur5core imported, the
 Pinocchio model built, one tiny run done) and executes one run at a time. Messages:
 
-* parent -> worker (its own inbox): ``("run", seq, run_id, spec)`` or ``("stop",)``.
-* worker -> parent (one shared outbox): ``("ready", worker)``,
+Both directions go over one duplex ``Pipe`` per worker (sent synchronously: no feeder thread
+that would wait for the GIL while the simulation computes):
+
+* parent -> worker: ``("run", seq, run_id, spec)`` or ``("stop",)``.
+* worker -> parent: ``("ready", worker)``,
   ``("started", worker, run_id, info)``, ``("chunk", worker, run_id, start_index, arrays,
   progress, t)``, ``("done", worker, run_id, result, arrays)``,
   ``("failed", worker, run_id, message)``.
@@ -51,9 +54,7 @@ def _warm_up() -> None:
         log.exception("worker warm-up failed")
 
 
-def worker_main(  # noqa: PLR0917 (a multiprocessing target takes positional args)
-    index: int, inbox: Any, outbox: Any, cancel: Any, parent_pid: int, chunk_duration: float
-) -> None:
+def worker_main(index: int, conn: Any, cancel: Any, parent_pid: int, chunk_duration: float) -> None:
     """Entry point of a worker process (see the module docstring)."""
     # Ctrl-C in a terminal signals the whole process group: the parent stops the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -64,9 +65,12 @@ def worker_main(  # noqa: PLR0917 (a multiprocessing target takes positional arg
     watcher = threading.Thread(target=_watch, args=(cancel, current, parent_pid, stop), daemon=True)
     watcher.start()
     _warm_up()
-    outbox.put(("ready", index))
+    conn.send(("ready", index))
     while True:
-        msg = inbox.get()
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            break
         if msg[0] != "run":
             break
         _, seq, run_id, spec = msg
@@ -75,9 +79,9 @@ def worker_main(  # noqa: PLR0917 (a multiprocessing target takes positional arg
             current.update(sim=sim, seq=seq)
             if cancel.value == seq:
                 sim.cancel()
-            outbox.put(("started", index, run_id, {"t0": time.time()}))
+            conn.send(("started", index, run_id, {"t0": time.time()}))
             for chunk in sim.chunks(chunk_duration=spec.get("chunk_duration", chunk_duration)):
-                outbox.put(
+                conn.send(
                     (
                         "chunk",
                         index,
@@ -90,10 +94,10 @@ def worker_main(  # noqa: PLR0917 (a multiprocessing target takes positional arg
                 )
             run = sim.result()
             result, arrays = result_payload(run)
-            outbox.put(("done", index, run_id, result, arrays))
+            conn.send(("done", index, run_id, result, arrays))
         except Exception as exc:
             log.debug("run %s failed:\n%s", run_id, traceback.format_exc())
-            outbox.put(("failed", index, run_id, f"{type(exc).__name__}: {exc}"))
+            conn.send(("failed", index, run_id, f"{type(exc).__name__}: {exc}"))
         finally:
             current.clear()
     stop.set()
