@@ -36,6 +36,12 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from ur5core.reproduce import main as reproduce
+
+    return reproduce(args.out)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ur5`` console script."""
     parser = argparse.ArgumentParser(prog="ur5", description="UR5 Studio")
@@ -47,6 +53,11 @@ def main(argv: list[str] | None = None) -> int:
         "--scene-port", type=int, default=None, help="3D scene port (UR5_SCENE_PORT, 8080)"
     )
     serve.set_defaults(func=_serve)
+    repro = sub.add_parser(
+        "reproduce", help="run the report's experiments and write docs/reproduction.md"
+    )
+    repro.add_argument("--out", default="docs/reproduction.md", help="output Markdown file")
+    repro.set_defaults(func=_reproduce)
     args = parser.parse_args(argv)
     return int(args.func(args))
 

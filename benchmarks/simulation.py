@@ -1,0 +1,78 @@
+"""Speed of the closed-loop simulator on every scenario of the report.
+
+For each scenario: wall time (best of ``REPEATS``), real-time factor (simulated / wall
+seconds), solver steps, plant dynamics evaluations (ABA calls in the right-hand side),
+Jacobian evaluations, and the ratio of the wall time to a bare loop of the same number of
+Pinocchio ``aba`` calls measured in the same run (what the simulator costs beyond the
+dynamics it must evaluate). Target: every 10 s scenario at least 50x faster than real time.
+
+Run: ``.venv/bin/python benchmarks/simulation.py``
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+import ur5core
+from ur5core import scenarios
+
+REPEATS = 2
+
+
+def bare_aba_loop(n: int, robot: ur5core.UR5) -> float:
+    """Wall time of ``n`` pin.aba calls on the plant model (random states)."""
+    model = robot.dynamics.model
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    q, dq, tau = (rng.uniform(-1, 1, (64, 6)) for _ in range(3))
+    aba = pin.aba
+    t0 = time.perf_counter()
+    for k in range(n):
+        j = k & 63
+        aba(model, data, q[j], dq[j], tau[j])
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    robot = ur5core.UR5()
+    scenarios.run("4.1.2", duration=0.5)  # warm-up (imports, model build, ILC bound cache)
+    scenarios.run("4.1.6", duration=0.5)
+    header = (
+        f"{'scenario':8s} {'ctrl':18s} {'sim [s]':>7s} {'wall [s]':>8s} {'RTF':>6s} "
+        f"{'steps':>6s} {'ABA':>6s} {'jac':>5s} {'aba loop [s]':>12s} {'wall/loop':>9s}"
+    )
+    print(header)
+    print("-" * len(header))
+    total = 0.0
+    worst_10s = float("inf")
+    for sid in scenarios.names():
+        sc = scenarios.get(sid)
+        best = float("inf")
+        run = None
+        for _ in range(REPEATS):
+            t0 = time.perf_counter()
+            run = scenarios.run(sid)
+            best = min(best, time.perf_counter() - t0)
+        assert run is not None and run.status == "completed", (sid, run and run.reason)
+        n_aba = int(run.info["dynamics_evaluations"])
+        loop = bare_aba_loop(n_aba, robot)
+        rtf = sc.duration / best
+        total += best
+        if sc.duration >= 10.0:
+            worst_10s = min(worst_10s, rtf)
+        print(
+            f"{sid:8s} {sc.controller:18s} {sc.duration:7.1f} {best:8.3f} {rtf:6.0f} "
+            f"{run.info['steps']:6d} {n_aba:6d} {run.info['jacobian_evaluations']:5d} "
+            f"{loop:12.4f} {best / loop:9.0f}"
+        )
+    print("-" * len(header))
+    print(f"all {len(scenarios.names())} scenarios: {total:.2f} s wall")
+    print(f"slowest 10 s (or longer) scenario: {worst_10s:.0f}x faster than real time "
+          f"(target >= 50x: {'met' if worst_10s >= 50 else 'NOT met'})")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
