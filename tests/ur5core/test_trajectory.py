@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ur5core
 from ur5core.trajectory import JointInterpolation, cartesian_dls, joint_trajectory
@@ -57,6 +59,34 @@ def test_joint_trajectory_samples() -> None:
     np.testing.assert_allclose(np.trapezoid(traj.dq, t, axis=0), QF - Q0, atol=1e-5)
     # The cubic's peak velocity is 1.5 * delta / T at the middle.
     np.testing.assert_allclose(np.abs(traj.dq).max(axis=0), 1.5 * (QF - Q0) / 5.0, rtol=1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    shape=st.lists(st.integers(0, 4), min_size=0, max_size=3),
+    kind=st.sampled_from(["quintic", "cubic"]),
+    duration=st.floats(0.01, 100.0),
+)
+def test_evaluate_over_time_shapes(shape, kind, duration) -> None:
+    move = JointInterpolation(Q0, QF, duration, kind)
+    t = np.random.default_rng(len(shape)).uniform(-0.5, 1.5, size=shape) * duration
+    q, dq, ddq = move.evaluate(t)
+    assert q.shape == dq.shape == ddq.shape == (*shape, 6)
+    # Every sample stays between q0 and qf (both profiles are monotonic).
+    lo, hi = np.minimum(Q0, QF), np.maximum(Q0, QF)
+    assert np.all((q >= lo - 1e-12) & (q <= hi + 1e-12))
+    assert np.all(dq * np.sign(QF - Q0) >= -1e-12)
+
+
+def test_reversing_the_tool_axis(robot) -> None:
+    """Goal axis opposite to the start's: a half turn about a perpendicular axis."""
+    T0 = robot.fk(Q_START)
+    res = cartesian_dls(
+        robot.params, Q_START, T0[:3, 3], axis_goal=-T0[:3, 2], duration=3.0, hold=1.0, dt=2e-3
+    )
+    np.testing.assert_allclose(np.linalg.norm(res.axis_desired, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(res.axis_desired[-1], -T0[:3, 2], atol=1e-12)
+    assert np.all(np.isfinite(res.q)) and res.final_error < 1e-4
 
 
 def test_bad_input() -> None:
