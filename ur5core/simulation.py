@@ -438,17 +438,19 @@ class Simulation:
                 return
             ts = np.concatenate(raw_t)
             ys = np.vstack(raw_y)
-            taus = []
-            for tt, yy, tu in zip(raw_t, raw_y, raw_tau, strict=True):
-                if tu is not None:
-                    taus.append(np.tile(tu, (tt.shape[0], 1)))
+            if digital:
+                # Zero-order hold: each entry carries the torque held over its samples.
+                taus = [
+                    np.tile(np.asarray(tu), (tt.shape[0], 1))
+                    for tt, tu in zip(raw_t, raw_tau, strict=True)
+                ]
+            else:
+                # One segment (constant discrete memory): one batched evaluation of the law.
+                q, dq, z = ys[:, :6], ys[:, 6:12], ys[:, 12:]
+                if ts.shape[0] > 1:
+                    taus = [tau_of(ts, q, dq, z)]
                 else:
-                    q, dq, z = yy[:, :6], yy[:, 6:12], yy[:, 12:]
-                    taus.append(
-                        tau_of(tt, q, dq, z)
-                        if tt.shape[0] > 1
-                        else tau_of(float(tt[0]), q[0], dq[0], z[0])[None, :]
-                    )
+                    taus = [tau_of(float(ts[0]), q[0], dq[0], z[0])[None, :]]
             raw_t.clear()
             raw_y.clear()
             raw_tau.clear()

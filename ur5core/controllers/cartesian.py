@@ -276,13 +276,53 @@ class IOFeedbackLinearization(_Cartesian):
         mu2 = (1.0 - (smin / eps) ** 2) * mu_max**2 if smin < eps else 0.0
         return Vt.T @ ((s / (s * s + mu2)) * (U.T @ b))
 
+    def _accel_batch(self, q: F64, dq: F64) -> F64:
+        """:meth:`_accel` for (N, 6) inputs with ur5core's numpy kinematics.
+
+        ``dJ dq`` from the frames: with ``w_j`` the angular velocity of DH frame j and
+        ``v_j`` the velocity of its origin, column i of ``dJ/dt`` is
+        ``[dz x (o_6 - o) + z x (v_6 - v); dz]`` at ``(z, o, dz) = (z_{i-1}, o_{i-1},
+        w_{i-1} x z_{i-1})``.
+        """
+        pr = self.params
+        n = q.shape[0]
+        F = kinematics.frames(self.model, q)
+        z = F[:, :6, :3, 2]
+        o = F[:, :, :3, 3]
+        o_e, R = o[:, 6], F[:, 6, :3, :3]
+        J = np.empty((n, 6, 6))
+        J[:, :3, :] = np.swapaxes(np.cross(z, o_e[:, None] - o[:, :6]), 1, 2)
+        J[:, 3:, :] = np.swapaxes(z, 1, 2)
+        w = np.cumsum(z * dq[:, :, None], axis=1)  # w_1 .. w_6
+        w_prev = np.concatenate([np.zeros((n, 1, 3)), w[:, :5]], axis=1)  # w_0 .. w_5
+        v = np.concatenate(
+            [np.zeros((n, 1, 3)), np.cumsum(np.cross(w, o[:, 1:] - o[:, :6]), axis=1)], axis=1
+        )  # v_0 .. v_6
+        dz = np.cross(w_prev, z)
+        lin = np.cross(dz, o_e[:, None] - o[:, :6]) + np.cross(z, v[:, 6:7] - v[:, :6])
+        drift = np.empty((n, 6))
+        drift[:, :3] = np.einsum("nik,ni->nk", lin, dq)
+        drift[:, 3:] = np.einsum("nik,ni->nk", dz, dq)
+        e = np.empty((n, 6))
+        e[:, :3] = self._p_d - o_e
+        R_d = self._target.R_d
+        assert R_d is not None  # resolve_reference always sets it
+        R_err = R_d @ np.swapaxes(R, 1, 2)
+        log3 = pin.log3
+        for k in range(n):
+            e[k, 3:] = log3(R_err[k])
+        b = pr.kp * e - pr.kd * np.einsum("nij,nj->ni", J, dq) - drift
+        U, sv, Vt = np.linalg.svd(J)
+        eps, mu_max = pr.singular_threshold, pr.damping
+        smin = sv[:, -1]
+        mu2 = np.where(smin < eps, (1.0 - (smin / eps) ** 2) * mu_max**2, 0.0)
+        c = (sv / (sv * sv + mu2[:, None])) * np.einsum("nji,nj->ni", U, b)
+        return np.einsum("nji,nj->ni", Vt, c)
+
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         if q.ndim == 1:
             return self._rnea(q, dq, self._accel(q, dq))
-        out = np.empty_like(q)
-        for k in range(q.shape[0]):
-            out[k] = self.dyn.rnea_unchecked(q[k], dq[k], self._accel(q[k], dq[k]))
-        return out
+        return self._rnea(q, dq, self._accel_batch(q, dq))
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         pr = self.params
