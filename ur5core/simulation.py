@@ -236,7 +236,7 @@ class Simulation:
         output_rate: float = 1000.0,
         control_rate: float | None = None,
         torque_limits: bool = False,
-        rtol: float = 1e-7,
+        rtol: float = 5e-8,
         atol: float = 1e-9,
         max_speed: float = 100.0,
         max_torque: float = 1e5,
@@ -668,7 +668,7 @@ def simulate(
     output_rate: float = 1000.0,
     control_rate: float | None = None,
     torque_limits: bool = False,
-    rtol: float = 1e-7,
+    rtol: float = 5e-8,
     atol: float = 1e-9,
     **options: Any,
 ) -> Run:
