@@ -198,12 +198,72 @@ def fk(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     return T
 
 
+def _jacobian_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The geometric Jacobian of one configuration of the UR layout, with ``math``.
+
+    Joint axes: z0 = (0, 0, 1); z1 = z2 = z3 = (s1, -c1, 0); z4 = s234 x1 - c234 z0;
+    z5 = the tool axis. Origins: o1 = (0, 0, d1), o2 = o1 + a2 (c2 x1 + s2 z0),
+    o3 = o2 + a3 (c23 x1 + s23 z0), o4 = o3 + d4 z1, o5 = o4 + d5 z4, flange p = o5 + d6 z5.
+    """
+    th = (q + params.theta_offset).tolist()
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    t23 = th[1] + th[2]
+    t234 = t23 + th[3]
+    c1, s1 = math.cos(th[0]), math.sin(th[0])
+    c2, s2 = math.cos(th[1]), math.sin(th[1])
+    c23, s23 = math.cos(t23), math.sin(t23)
+    c234, s234 = math.cos(t234), math.sin(t234)
+    c5, s5 = math.cos(th[4]), math.sin(th[4])
+    # Coordinates along x1 (horizontal, in the arm's plane) and z0 (up), relative to o1.
+    h2, v2 = a2 * c2, a2 * s2
+    h3, v3 = h2 + a3 * c23, v2 + a3 * s23
+    h5, v5 = h3 + d5 * s234, v3 - d5 * c234
+    # Tool axis z5 = (-s5 c234) x1 + (-s5 s234) z0 + c5 z1.
+    zh, zv = -s5 * c234, -s5 * s234
+    hp, vp, lp = h5 + d6 * zh, v5 + d6 * zv, d4 + d6 * c5  # flange: along x1, z0, z1
+    px, py, pz = c1 * hp + s1 * lp, s1 * hp - c1 * lp, vp + d1
+    z5 = (c1 * zh + s1 * c5, s1 * zh - c1 * c5, zv)
+
+    def col_z1(h: float, v: float) -> tuple[float, float, float]:
+        # z1 x (p - o) for o at (h, v) in the arm's plane, in frame 1 = (x1, z0, z1):
+        # z1 x (dh x1 + dv z0 + dl z1) = dh z0 - dv x1.
+        dh, dv = hp - h, vp - v
+        return (-dv * c1, -dv * s1, dh)
+
+    j2, j3, j4 = col_z1(0.0, 0.0), col_z1(h2, v2), col_z1(h3, v3)
+    # z4 = s234 x1 - c234 z0, o4 at (h3, v3, d4): r = (hp - h3) x1 + (vp - v3) z0 + (lp - d4) z1.
+    rh, rv, rl = hp - h3, vp - v3, lp - d4
+    # (x1, z0, z1) is frame 1 (y1 = z0), right-handed: x1 x z0 = z1, z0 x z1 = x1,
+    # z1 x x1 = z0. Then z4 x r = (s234 rv + c234 rh) z1 - s234 rl z0 - c234 rl x1.
+    ch = -c234 * rl
+    cv = -s234 * rl
+    cl = s234 * rv + c234 * rh
+    j5 = (c1 * ch + s1 * cl, s1 * ch - c1 * cl, cv)
+    z1 = (s1, -c1, 0.0)
+    z4 = (s234 * c1, s234 * s1, -c234)
+    return np.array(
+        [
+            [-py, j2[0], j3[0], j4[0], j5[0], 0.0],
+            [px, j2[1], j3[1], j4[1], j5[1], 0.0],
+            [0.0, j2[2], j3[2], j4[2], j5[2], 0.0],
+            [0.0, z1[0], z1[0], z1[0], z4[0], z5[0]],
+            [0.0, z1[1], z1[1], z1[1], z4[1], z5[1]],
+            [1.0, 0.0, 0.0, 0.0, z4[2], z5[2]],
+        ]
+    )
+
+
 def jacobian(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     """Geometric Jacobian of the flange, shape (..., 6, 6), base frame.
 
     Rows ``[v; w]``: linear velocity of the flange origin, then angular velocity, so that
     ``[v; w] = J @ dq``. Column i is ``[z_{i-1} x (o_6 - o_{i-1}); z_{i-1}]`` (section 2.3).
+    One configuration of the UR layout takes a closed-form path (a few microseconds).
     """
+    q = as_joints(q)
+    if q.ndim == 1 and _ur_structure(params):
+        return _jacobian_scalar(params, q)
     F = frames(params, q)
     z = F[..., :6, :3, 2]
     o = F[..., :6, :3, 3]

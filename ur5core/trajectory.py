@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_array, as_joints, positive
 from .errors import InvalidParameterError, ShapeError
-from .kinematics import frames
+from .kinematics import fk, jacobian
 from .params import UR5Params
 
 __all__ = [
@@ -183,6 +183,13 @@ def _unit(v: ArrayLike, name: str) -> NDArray[np.float64]:
     return a / n
 
 
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cross product of two 3-vectors (``np.cross`` costs ~10x more for one pair)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _perpendicular(z: NDArray[np.float64]) -> NDArray[np.float64]:
     """A unit vector perpendicular to the unit vector z."""
     e = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -257,8 +264,8 @@ def cartesian_dls(
             f"(duration + hold) / dt must give 1..{MAX_STEPS} steps, got {n_steps}"
         )
 
-    F0 = frames(params, q)
-    p0, z0 = F0[6, :3, 3].copy(), F0[6, :3, 2].copy()
+    T0 = fk(params, q)
+    p0, z0 = T0[:3, 3].copy(), T0[:3, 2].copy()
     zf = z0 if axis_goal is None else _unit(axis_goal, "axis_goal")
     cross = np.cross(z0, zf)
     theta = math.atan2(float(np.linalg.norm(cross)), float(z0 @ zf))
@@ -289,15 +296,14 @@ def cartesian_dls(
         phi = s * theta
         zd = math.cos(phi) * z0 + math.sin(phi) * m_rot
         pd = p0 + s * dp
-        F = F0 if k == 0 else frames(params, q)
-        p, z = F[6, :3, 3], F[6, :3, 2]
-        zs, os_ = F[:6, :3, 2], F[:6, :3, 3]
-        Jv = np.cross(zs, p - os_).T  # (3, 6)
-        Jw = zs.T
+        T = fk(params, q)
+        p, z = T[:3, 3], T[:3, 2]
+        J = jacobian(params, q)
+        Jv, Jw = J[:3], J[3:]
         e1 = _perpendicular(z)
-        e2 = np.cross(z, e1)
+        e2 = _cross(z, e1)
         J5 = np.vstack([Jv, e1 @ Jw, e2 @ Jw])
-        w = ds * theta * n_rot + gain * np.cross(z, zd)
+        w = ds * theta * n_rot + gain * _cross(z, zd)
         u = np.concatenate([ds * dp + gain * (pd - p), [e1 @ w, e2 @ w]])
         lam, V = np.linalg.eigh(J5 @ J5.T)
         lam = np.maximum(lam, 0.0)
