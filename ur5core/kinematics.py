@@ -222,7 +222,7 @@ def _jacobian_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.fl
     # Tool axis z5 = (-s5 c234) x1 + (-s5 s234) z0 + c5 z1.
     zh, zv = -s5 * c234, -s5 * s234
     hp, vp, lp = h5 + d6 * zh, v5 + d6 * zv, d4 + d6 * c5  # flange: along x1, z0, z1
-    px, py, pz = c1 * hp + s1 * lp, s1 * hp - c1 * lp, vp + d1
+    px, py = c1 * hp + s1 * lp, s1 * hp - c1 * lp
     z5 = (c1 * zh + s1 * c5, s1 * zh - c1 * c5, zv)
 
     def col_z1(h: float, v: float) -> tuple[float, float, float]:
