@@ -240,7 +240,7 @@ class Simulation:
         atol: float = 1e-9,
         max_speed: float = 100.0,
         max_torque: float = 1e5,
-        max_steps: int = 1_000_000,
+        max_steps: int | None = None,
         method: str = "auto",
         label: dict[str, Any] | None = None,
     ) -> None:
@@ -267,7 +267,12 @@ class Simulation:
         self.atol = _positive(atol, "atol", 1.0)
         self.max_speed = _positive(max_speed, "max_speed", 1e6)
         self.max_torque = _positive(max_torque, "max_torque", 1e12)
-        self.max_steps = int(_positive(max_steps, "max_steps", 1e9))
+        if max_steps is None:
+            # Far above what any stable run needs (about 200 steps per simulated second, 20
+            # per sample when digital), so that only a runaway run exhausts it.
+            per_s = 5000.0 + (20.0 * self.control_rate if self.control_rate else 0.0)
+            max_steps = int(50_000 + per_s * self.duration)
+        self.max_steps = int(_positive(max_steps, "max_steps", 1e10))
         if method != "auto" and method not in _SOLVERS:
             raise InvalidParameterError(
                 f"method must be 'auto' or one of {list(_SOLVERS)}, got {method!r}"
@@ -517,7 +522,11 @@ class Simulation:
                         f"t = {solver.t:.6g} s"
                     )
                     break
-                msg = solver.step()
+                try:
+                    msg = solver.step()
+                except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+                    self._diverge(f"the dynamics failed at t = {solver.t:.6g} s: {exc}")
+                    break
                 self._nsteps += 1
                 if solver.status == "failed":
                     self._diverge(f"the solver failed at t = {solver.t:.6g} s: {msg}")

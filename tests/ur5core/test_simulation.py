@@ -169,3 +169,9 @@ def test_stiffness_is_real(robot: ur5core.UR5) -> None:
     A = np.column_stack([(f(y0 + h * e) - f(y0 - h * e)) / (2 * h) for e in np.eye(12)])
     fastest = np.min(np.linalg.eigvals(A).real)
     assert -3e5 < fastest < -1e5
+
+
+def test_step_budget_ends_as_diverged(robot: ur5core.UR5) -> None:
+    run = ur5core.simulate(robot, C.make("pd"), duration=10.0, max_steps=50)
+    assert run.status == "diverged" and "step budget" in run.reason
+    assert 0.0 < run.t_end < 10.0 and run.t.shape[0] == run.q.shape[0]
