@@ -175,3 +175,12 @@ def test_step_budget_ends_as_diverged(robot: ur5core.UR5) -> None:
     run = ur5core.simulate(robot, C.make("pd"), duration=10.0, max_steps=50)
     assert run.status == "diverged" and "step budget" in run.reason
     assert 0.0 < run.t_end < 10.0 and run.t.shape[0] == run.q.shape[0]
+
+
+def test_chunks_equal_the_one_shot_run_cartesian() -> None:
+    # io_fbl's output torques are batched matrix algebra: equal to round-off.
+    one = scenarios.run("4.3.3", duration=1.0)
+    chunks = list(scenarios.build("4.3.3", duration=1.0).chunks(chunk_duration=0.13))
+    for k, v in one.arrays().items():
+        streamed = np.concatenate([c.arrays[k] for c in chunks])
+        np.testing.assert_allclose(streamed, v, rtol=0, atol=1e-12, err_msg=k)
