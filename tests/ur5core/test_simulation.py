@@ -80,6 +80,22 @@ def test_sampled_controller_without_motor_inertia_diverges(robot: ur5core.UR5) -
     assert run.status == "diverged" and "1000 Hz" in run.reason
 
 
+def test_sampled_damping_grows_by_the_predicted_factor(robot: ur5core.UR5) -> None:
+    """At rest on qd, a tiny speed grows per sample by |1 - Kd T lambda_max(M^-1)|."""
+    qd = np.array(C.describe("pd").defaults()["qd"])
+    dq0 = np.zeros(6)
+    dq0[5] = 1e-6
+    run = ur5core.simulate(
+        robot, C.make("pd_gravity"), duration=0.05, q0=qd, dq0=dq0, control_rate=1000.0
+    )
+    assert run.status == "diverged" and run.t_end < 0.01
+    growth = np.linalg.norm(run.dq[1:], axis=1) / np.linalg.norm(run.dq[:-1], axis=1)
+    lam = np.max(np.linalg.eigvalsh(np.linalg.inv(robot.mass_matrix(qd))))
+    predicted = abs(1.0 - 20.0 * 1e-3 * lam)
+    assert predicted > 100
+    np.testing.assert_allclose(growth[1:], predicted, rtol=0.02)
+
+
 def test_sampled_controller_with_armature_is_stable() -> None:
     plant = UR5Params(armature=[0.4, 0.4, 0.4, 0.1, 0.1, 0.1])
     robot = ur5core.UR5(plant)
