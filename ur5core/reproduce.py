@@ -271,6 +271,8 @@ def report(progress: Callable[[str], None] | None = None) -> str:
     arm = UR5Params(armature=np.array([0.4, 0.4, 0.4, 0.1, 0.1, 0.1]))
     withm = simulate(UR5(arm), controllers.make("pd_gravity", model=arm), duration=2.0,
                      control_rate=1000.0)  # fmt: skip
+    lam0 = float(np.max(np.linalg.eigvalsh(np.linalg.inv(robot.mass_matrix(qd)))))
+    lam1 = float(np.max(np.linalg.eigvalsh(np.linalg.inv(UR5(arm).mass_matrix(qd)))))
     w("## Numerics\n")
     w(
         "**Stiffness.** With the wrist-3 inertia of 1.3e-4 kg m^2 and Kd = 20 N m s/rad the "
@@ -294,7 +296,10 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         "**Digital control.** Sampling pd_gravity at 1 kHz with zero-order hold: without "
         f"motor inertia the run ends `{plain.status}` ({plain.reason}). "
         "Kd T / I = 20 x 1e-3 / 1.3e-4 = 150, far above the limit of about 2 of the sampled "
-        "damping loop. With a reflected motor inertia (armature 0.4 kg m^2 on joints 1-3, "
+        "damping loop: a speed perturbation is multiplied by |1 - Kd T lambda_max(M^-1)| = "
+        f"{abs(1 - 0.02 * lam0):.0f} every sample (the tests measure it), against "
+        f"{abs(1 - 0.02 * lam1):.2f} with the motor inertia below. With a reflected motor "
+        "inertia (armature 0.4 kg m^2 on joints 1-3, "
         f"0.1 on 4-6) it ends `{withm.status}` with final error "
         f"{withm.metrics.max_final_error:.1e} rad after 2 s. The report's controllers are "
         "continuous-time, and so are our scenarios.\n"
