@@ -167,3 +167,25 @@ def test_io_fbl_runs_its_whole_duration(runs: dict) -> None:
     arm = ur5core.UR5()
     R0, R = arm.fk(run.q[0])[:3, :3], arm.fk(run.q[-1])[:3, :3]
     np.testing.assert_allclose(R, R0, atol=1e-6)
+
+
+def test_io_fbl_follows_the_linear_pose_dynamics(runs: dict) -> None:
+    """Exact model: x'' + Kd x' + Kp x = 0, critically damped (w = 10 1/s) from rest."""
+    run = runs["4.3.3"]
+    e_p, t = run.extras["e_p"], run.t
+    w = 10.0
+    predicted = e_p[0][None, :] * ((1 + w * t) * np.exp(-w * t))[:, None]
+    np.testing.assert_allclose(e_p, predicted, atol=1e-6)
+
+
+def test_pd_gravity_dissipates_its_lyapunov_energy(runs: dict, arm: ur5core.UR5) -> None:
+    """V = dq'M dq / 2 + Kp |qd - q|^2 / 2 decreases at the rate Kd |dq|^2 (Takegaki-Arimoto)."""
+    run = runs["4.1.2"]
+    # From 0.1 s on (the wrist's 7 us transient at t = 0 is far below the 1 ms output grid).
+    sl = slice(100, 3001)
+    q, dq, t = run.q[sl], run.dq[sl], run.t[sl]
+    kin = arm.kinetic_energy(q, dq)
+    V = kin + 0.5 * KP * np.sum((QD - q) ** 2, axis=1)
+    assert np.all(np.diff(V) <= 1e-9 * V[0])
+    dissipated = np.trapezoid(20.0 * np.sum(dq * dq, axis=1), t)
+    assert V[0] - V[-1] == pytest.approx(dissipated, rel=2e-3)

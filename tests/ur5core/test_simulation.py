@@ -200,3 +200,30 @@ def test_chunks_equal_the_one_shot_run_cartesian() -> None:
     for k, v in one.arrays().items():
         streamed = np.concatenate([c.arrays[k] for c in chunks])
         np.testing.assert_allclose(streamed, v, rtol=0, atol=1e-12, err_msg=k)
+
+
+def test_metrics_of_a_known_step_response() -> None:
+    """Second-order step: overshoot exp(-zeta pi / sqrt(1 - zeta^2)), 2 % settling band."""
+    from ur5core.metrics import compute_metrics
+
+    zeta, wn = 0.3, 5.0
+    wd = wn * np.sqrt(1 - zeta**2)
+    t = np.linspace(0.0, 10.0, 100001)
+    s = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+    step = np.array([0.0, 0.5, -0.25, 0.0, 1.0, 0.0])
+    q = s[:, None] * step
+    qd = np.tile(step, (t.size, 1))
+    tau = np.ones((t.size, 6))
+    arrays = {"t": t, "q": q, "qd": qd, "e": qd - q, "tau": tau,
+              "p": np.zeros((t.size, 3)), "p_d": np.zeros((t.size, 3))}  # fmt: skip
+    m = compute_metrics(arrays, family="regulation", q0=np.zeros(6), tau_max=np.full(6, 2.0))
+    expected = 100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2))
+    for j in (1, 2, 4):
+        assert m.overshoot[j] == pytest.approx(expected, rel=1e-4)
+    assert m.overshoot[0] is None and m.settling_time[3] is None
+    # Settling: the last time the response is outside 1 +- 0.02.
+    outside = np.nonzero(np.abs(s - 1) > 0.02)[0]
+    assert m.settling_time[1] == pytest.approx(t[outside[-1] + 1])
+    assert m.effort == pytest.approx(60.0, rel=1e-9) and m.peak_torque == (1.0,) * 6
+    assert m.saturated is False
+    assert m.final_error[1] == pytest.approx(abs(0.5 * (1 - s[-1])))

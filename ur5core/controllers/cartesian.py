@@ -83,7 +83,7 @@ class IOFBLParams(ControllerParams):
         0.05, "float", 0.0, 1.0, "", "largest damping mu of the damped inverse of J"
     )
     singular_threshold: float = param(
-        0.05, "float", 1e-6, 1.0, "", "smallest singular value of J below which mu > 0"
+        0.02, "float", 1e-6, 1.0, "", "smallest singular value of J below which mu > 0"
     )
 
 
