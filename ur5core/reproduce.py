@@ -232,6 +232,9 @@ def report(progress: Callable[[str], None] | None = None) -> str:
                      f"final |p_d - p| = {m.task_final_error:.1e} m; settles (|e| < 1 mm) "
                      f"at {ts:.2f} s" if ts is not None else "not settled", agree))  # fmt: skip
     undamped = scenarios.run("4.3.2", params={"kd": 20.0, "kd_joint": 0.0}, duration=10.0)
+    r33 = runs["4.3.3"]
+    lin = r33.extras["e_p"][0][None, :] * ((1 + 10 * r33.t) * np.exp(-10 * r33.t))[:, None]
+    lin_err = float(np.max(np.abs(r33.extras["e_p"] - lin)))
     details.append(
         "### 4.3 Cartesian regulation to p_d = [0.1, 0.2, 0.3] m\n\n"
         "4.3.1 uses Kp = 2000 N/m, since 4.3.2 calls its Kp = 200 'one tenth of the "
@@ -251,7 +254,9 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         "orientation held at the start's, damped inverse near singularities) runs its whole "
         "5 s, faster than real time; it reaches p_d to "
         f"{runs['4.3.3'].metrics.task_final_error:.0e} m and settles at "
-        f"{runs['4.3.3'].metrics.task_settling_time:.2f} s. The report's Simulink model "
+        f"{runs['4.3.3'].metrics.task_settling_time:.2f} s; its position error follows the "
+        "linearized, critically damped response e0 (1 + 10 t) exp(-10 t) to "
+        f"{lin_err:.0e} m, as input/output linearization promises. The report's Simulink model "
         "stopped after a few milliseconds: the stiffness of these loops (below) needs an "
         "implicit, error-controlled solver.\n"
     )
