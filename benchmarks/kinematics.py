@@ -29,14 +29,19 @@ N_FK = 1_000_000
 N_CHECK = 2_000
 
 
-def best_of(fn: Callable[[], object], repeat: int = 3) -> float:
-    """Best wall time of ``repeat`` runs [s] (the least disturbed by other load)."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+def best_of(*fns: Callable[[], object], rounds: int = 3) -> list[float]:
+    """Best wall time [s] of each function over ``rounds`` alternating rounds.
+
+    Alternating (a, b, a, b, ...) exposes both to the same background load; the minimum is
+    the run least disturbed by it.
+    """
+    best = [float("inf")] * len(fns)
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
 
 
 def same_solution_sets(ours: np.ndarray, valid: np.ndarray, ref: list[np.ndarray]) -> bool:
@@ -77,8 +82,9 @@ def main() -> int:
     ok &= agree >= N_CHECK * 0.999  # a pose on a branch boundary may differ in one solution
 
     # Batched IK over 1e5 poses vs the reference pose by pose.
-    t_ref = best_of(lambda: [ref.inverse_kinematics(Ti) for Ti in T], repeat=2)
-    t_batch = best_of(lambda: ur5_ik.ik(params, T))
+    t_ref, t_batch = best_of(
+        lambda: [ref.inverse_kinematics(Ti) for Ti in T], lambda: ur5_ik.ik(params, T)
+    )
     per_ref = t_ref / N_BATCH * 1e6
     per_batch = t_batch / N_BATCH * 1e6
     print()
@@ -92,8 +98,11 @@ def main() -> int:
 
     # Single-pose IK: our lean path vs one reference call, same poses.
     Ts = list(T[:N_SINGLE])
-    t_ref1 = best_of(lambda: [ref.inverse_kinematics(Ti) for Ti in Ts])
-    t_our1 = best_of(lambda: [ur5_ik.ik(params, Ti) for Ti in Ts])
+    t_ref1, t_our1 = best_of(
+        lambda: [ref.inverse_kinematics(Ti) for Ti in Ts],
+        lambda: [ur5_ik.ik(params, Ti) for Ti in Ts],
+        rounds=5,
+    )
     per_ref1 = t_ref1 / N_SINGLE * 1e6
     per_our1 = t_our1 / N_SINGLE * 1e6
     print(f"{'ur-analytic-ik, one call per pose (2e4 poses)':52s} {per_ref1:9.3f} us {'1.00':>8s}")
@@ -104,9 +113,10 @@ def main() -> int:
 
     # FK of 1e6 configurations in one call.
     qf = rng.uniform(-np.pi, np.pi, size=(N_FK, 6))
-    t_fk = best_of(lambda: kinematics.fk(params, qf))
-    qs = qf[:N_SINGLE]
-    t_fk_ref = best_of(lambda: [ref.forward_kinematics(*qi) for qi in qs.tolist()])
+    qs = qf[:N_SINGLE].tolist()
+    t_fk_ref, t_fk = best_of(
+        lambda: [ref.forward_kinematics(*qi) for qi in qs], lambda: kinematics.fk(params, qf)
+    )
     per_fk_ref = t_fk_ref / N_SINGLE * 1e6
     per_fk = t_fk / N_FK * 1e6
     print(
