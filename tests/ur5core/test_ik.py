@@ -26,6 +26,18 @@ def _angle_diff(a, b):
     return np.abs(np.angle(np.exp(1j * (a - b))))
 
 
+def _both_paths(robot, T, **kw):
+    """The single-pose fast path and the batched path on the same pose (8 slots each).
+
+    Their joint values may differ where the pose fixes them poorly (near s5 = 0 only q4 +- q6
+    is well defined); the callers check each against FK.
+    """
+    single = robot.ik(T, **kw)
+    batch = robot.ik(T[None], **kw)
+    np.testing.assert_array_equal(single.valid, batch.valid[0])
+    return [single, IK.IKSolutions(batch.q[0], batch.valid[0])]
+
+
 def _assert_reproduces(robot, T, sol, atol=1e-9):
     assert np.all(np.isnan(sol.q[~sol.valid]))
     assert np.all(np.isfinite(sol.q[sol.valid]))
@@ -107,24 +119,23 @@ def test_wrist_singularity_uses_q6_ref(robot, q6_ref) -> None:
 def test_near_wrist_singularity_reproduces_pose(robot, s5) -> None:
     q = np.array([0.3, -1.0, 1.2, 0.4, s5, 0.8])
     T = robot.fk(q)
-    sol = robot.ik(T, q6_ref=2.0)
-    assert sol.valid.all()
-    _assert_reproduces(robot, T, sol)
-    _assert_reproduces(robot, T[None], robot.ik(T[None], q6_ref=2.0))
+    for sol in _both_paths(robot, T, q6_ref=2.0):
+        assert sol.valid.all()
+        _assert_reproduces(robot, T, sol)
 
 
 @pytest.mark.parametrize("q3", [0.0, 1e-9, 1e-5, np.pi])
 def test_elbow_singularity_limiting_solution(robot, q3) -> None:
     q = np.array([0.3, -0.7, q3, 0.4, 1.1, 0.8])
     T = robot.fk(q)
-    sol = robot.ik(T)
-    _assert_reproduces(robot, T, sol)
-    k = robot.branch(q)
-    assert sol.valid[k] and _angle_diff(sol.q[k], q).max() < 1e-4
-    if q3 in (0.0, np.pi):
-        # On the singularity both elbow slots hold the same (limiting) configuration.
-        assert sol.valid[k ^ 1]
-        np.testing.assert_allclose(_angle_diff(sol.q[k], sol.q[k ^ 1]), 0.0, atol=1e-6)
+    for sol in _both_paths(robot, T):
+        _assert_reproduces(robot, T, sol)
+        k = robot.branch(q)
+        assert sol.valid[k] and _angle_diff(sol.q[k], q).max() < 1e-4
+        if q3 in (0.0, np.pi):
+            # On the singularity both elbow slots hold the same (limiting) configuration.
+            assert sol.valid[k ^ 1]
+            np.testing.assert_allclose(_angle_diff(sol.q[k], sol.q[k ^ 1]), 0.0, atol=1e-6)
 
 
 def test_stretched_arm_slightly_beyond_reach(robot) -> None:
@@ -136,28 +147,28 @@ def test_stretched_arm_slightly_beyond_reach(robot) -> None:
     for shift, reachable in ((1e-11, True), (1e-3, False)):
         Ts = T.copy()
         Ts[:3, 3] += shift * out
-        sol = robot.ik(Ts)
         k = robot.branch(q)
-        # q's shoulder and wrist branches: both elbow slots meet, or neither reaches.
-        assert sol.valid[k] == sol.valid[k ^ 1] == reachable
-        if reachable:
-            np.testing.assert_allclose(sol.q[k], sol.q[k ^ 1], atol=1e-5)
-        err = np.abs(_fk_of_solutions(robot, sol) - Ts).max(axis=(-1, -2))
-        assert err[sol.valid].max(initial=0.0) < 1e-9
+        for sol in _both_paths(robot, Ts):
+            # q's shoulder and wrist branches: both elbow slots meet, or neither reaches.
+            assert sol.valid[k] == sol.valid[k ^ 1] == reachable
+            if reachable:
+                np.testing.assert_allclose(sol.q[k], sol.q[k ^ 1], atol=1e-5)
+            err = np.abs(_fk_of_solutions(robot, sol) - Ts).max(axis=(-1, -2))
+            assert err[sol.valid].max(initial=0.0) < 1e-9
 
 
 def test_shoulder_singularity_limiting_solution(robot) -> None:
     q = _shoulder_singular_q()
     assert abs(ur5core.singularity.singularity(robot.params, q).shoulder) < 1e-14
     T = robot.fk(q)
-    sol = robot.ik(T)
-    _assert_reproduces(robot, T, sol)
     k = robot.branch(q)
     other = k ^ 4
-    assert sol.valid[k] and sol.valid[other]
-    # Both shoulder slots hold the limiting solution, equal to q.
-    assert _angle_diff(sol.q[k], q).max() < 1e-6
-    assert _angle_diff(sol.q[other], q).max() < 1e-6
+    for sol in _both_paths(robot, T):
+        _assert_reproduces(robot, T, sol)
+        assert sol.valid[k] and sol.valid[other]
+        # Both shoulder slots hold the limiting solution, equal to q.
+        assert _angle_diff(sol.q[k], q).max() < 1e-6
+        assert _angle_diff(sol.q[other], q).max() < 1e-6
 
 
 @pytest.mark.parametrize("offset", [1e-7, 1e-4, 1e-2])
@@ -165,11 +176,11 @@ def test_near_shoulder_singularity(robot, offset) -> None:
     q = _shoulder_singular_q()
     q[1] += offset
     T = robot.fk(q)
-    sol = robot.ik(T)
-    _assert_reproduces(robot, T, sol)
     k = robot.branch(q)
-    assert sol.valid[k] and sol.valid[k ^ 4]
-    assert _angle_diff(sol.q[k], q).max() < 1e-6
+    for sol in _both_paths(robot, T):
+        _assert_reproduces(robot, T, sol)
+        assert sol.valid[k] and sol.valid[k ^ 4]
+        assert _angle_diff(sol.q[k], q).max() < 1e-6
 
 
 def test_wrist_centre_too_close_to_the_base_axis(robot) -> None:
@@ -182,11 +193,10 @@ def test_wrist_centre_too_close_to_the_base_axis(robot) -> None:
     for shift, reachable in ((-1e-10, True), (-1e-4, False), (-0.05, False)):
         Ts = T.copy()
         Ts[:3, 3] += shift * radial
-        sol = robot.ik(Ts)
-        assert sol.valid.any() == reachable
-        if reachable:
+        for sol in _both_paths(robot, Ts):
+            assert sol.valid.any() == reachable
             err = np.abs(_fk_of_solutions(robot, sol) - Ts).max(axis=(-1, -2))
-            assert err[sol.valid].max() < 1e-9
+            assert err[sol.valid].max(initial=0.0) < 1e-9
 
 
 def test_unreachable_poses_are_results(robot) -> None:
