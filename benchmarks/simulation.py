@@ -1,10 +1,11 @@
 """Speed of the closed-loop simulator on every scenario of the report.
 
-For each scenario: wall time (best of ``REPEATS``), real-time factor (simulated / wall
-seconds), solver steps, plant dynamics evaluations (ABA calls in the right-hand side),
-Jacobian evaluations, and the ratio of the wall time to a bare loop of the same number of
-Pinocchio ``aba`` calls measured in the same run (what the simulator costs beyond the
-dynamics it must evaluate). Target: every 10 s scenario at least 50x faster than real time.
+For each scenario: wall time (best of ``REPEATS``, as is the reference loop), real-time
+factor (simulated / wall seconds), solver steps, plant dynamics evaluations (ABA calls in
+the right-hand side), Jacobian evaluations, and the ratio of the wall time to a bare loop
+of the same number of Pinocchio ``aba`` calls measured in the same run (what the simulator
+costs beyond the dynamics it must evaluate). Target: every 10 s scenario at least 50x
+faster than real time.
 
 Run: ``.venv/bin/python benchmarks/simulation.py``
 """
@@ -19,7 +20,7 @@ import pinocchio as pin
 import ur5core
 from ur5core import scenarios
 
-REPEATS = 2
+REPEATS = 5  # best of: the machine may be shared
 
 
 def bare_aba_loop(n: int, robot: ur5core.UR5) -> float:
@@ -58,7 +59,7 @@ def main() -> None:
             best = min(best, time.perf_counter() - t0)
         assert run is not None and run.status == "completed", (sid, run and run.reason)
         n_aba = int(run.info["dynamics_evaluations"])
-        loop = bare_aba_loop(n_aba, robot)
+        loop = min(bare_aba_loop(n_aba, robot) for _ in range(REPEATS))
         rtf = sc.duration / best
         total += best
         if sc.duration >= 10.0:
