@@ -41,7 +41,10 @@ _KINDS = ("quintic", "cubic")
 
 
 def _profile(kind: str, tau: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
-    """s(tau), ds/dtau, d2s/dtau2 of the normalised rest-to-rest profile, tau in [0, 1]."""
+    """s(tau), ds/dtau, d2s/dtau2 of the normalised rest-to-rest profile, tau in [0, 1].
+
+    Plain arithmetic: a float ``tau`` works too (the simulator's hot loop uses that).
+    """
     if kind == "cubic":
         s = tau * tau * (3.0 - 2.0 * tau)
         ds = 6.0 * tau * (1.0 - tau)
@@ -91,8 +94,17 @@ class JointInterpolation:
             ``(q, dq, ddq)``: each (6,) for a scalar ``t``, each (N, 6) for an array of N
             times (any shape ``S`` of ``t`` gives ``S + (6,)``) [rad, rad/s, rad/s^2].
         """
-        t_arr = as_array(t, "t", ())
         T = self.duration
+        if isinstance(t, float | int) and math.isfinite(t):  # scalar fast path
+            zero = np.zeros(6)
+            if t <= 0.0:
+                return self.q0.copy(), zero, zero.copy()
+            if t >= T:
+                return self.qf.copy(), zero, zero.copy()
+            s, ds, dds = _profile(self.kind, np.asarray(t / T))
+            d = self.qf - self.q0
+            return self.q0 + s * d, (ds / T) * d, (dds / (T * T)) * d
+        t_arr = as_array(t, "t", ())
         tau = np.clip(t_arr / T, 0.0, 1.0)[..., None]
         s, ds, dds = _profile(self.kind, tau)
         inside = ((t_arr >= 0.0) & (t_arr <= T))[..., None]
