@@ -28,7 +28,8 @@ F64 = NDArray[np.float64]
 
 
 def _v(x: F64 | list[float] | tuple[float, ...], fmt: str = "{:.3g}") -> str:
-    return "[" + ", ".join(fmt.format(float(a)) for a in x) + "]"
+    # Entries below 1e-9 (round-off around an exact zero) print as 0.
+    return "[" + ", ".join("0" if abs(a) < 1e-9 else fmt.format(float(a)) for a in x) + "]"
 
 
 def _err_at(run: Run, t: float) -> float:
@@ -265,7 +266,8 @@ def report(progress: Callable[[str], None] | None = None) -> str:
     rows.sort(key=lambda row: order_ids.index(row[0]))
     for sid, says_, meas, agree in rows:
         ctrl = scenarios.get(sid).controller
-        w(f"| {sid} | `{ctrl}` | {says_} | {meas} | {agree} |")
+        cells = [c.replace("|", "\\|") for c in (says_, meas, agree)]
+        w(f"| {sid} | `{ctrl}` | {cells[0]} | {cells[1]} | {cells[2]} |")
     w("")
     w("## Details\n")
     out.extend(details)
