@@ -55,6 +55,7 @@ the same configuration, whose :func:`branch` is then the one with the non-negati
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -350,17 +351,31 @@ def _count_non_rigid(Tt: NDArray[np.float64]) -> int:
 
 def _ik_single(params: UR5Params, T: NDArray[np.float64], ref: float) -> IKSolutions:
     """The same solver for one pose with ``math``: per-call overhead of a few microseconds."""
-    M = T.tolist()
-    (xx, yx, zx, px), (xy, yy, zy, py), (xz, yz, zz, pz), bottom = M
-    for v in (xx, yx, zx, px, xy, yy, zy, py, xz, yz, zz, pz, *bottom):
-        if not math.isfinite(v):
-            as_pose(T)  # raises the standard NonFiniteError
-    if not math.isfinite(ref):
+    (xx, yx, zx, px), (xy, yy, zy, py), (xz, yz, zz, pz), (b0, b1, b2, b3) = T.tolist()
+    if not math.isfinite(xx + yx + zx + px + xy + yy + zy + py + xz + yz + zz + pz + b0 + b1 + b2):
+        as_pose(T)  # raises the standard NonFiniteError (a sum of huge values may be inf too)
+    if not math.isfinite(b3 + ref):
+        as_pose(T)
         as_array(ref, "q6_ref", ())
-    _check_rigid_single(M)
-    a2, a3 = float(params.a[1]), float(params.a[2])
-    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
-    o1, o2, o3, o4, o5, o6 = params.theta_offset.tolist()
+    # Rigid: x, y orthonormal, z = x cross y, last row 0 0 0 1 (as the batched check).
+    worst = max(
+        abs(xx * xx + xy * xy + xz * xz - 1.0),
+        abs(yx * yx + yy * yy + yz * yz - 1.0),
+        abs(xx * yx + xy * yy + xz * yz),
+        abs(xy * yz - xz * yy - zx),
+        abs(xz * yx - xx * yz - zy),
+        abs(xx * yy - xy * yx - zz),
+        abs(b0),
+        abs(b1),
+        abs(b2),
+        abs(b3 - 1.0),
+    )
+    if not worst <= RIGID_TOL:
+        raise InvalidParameterError(
+            f"T must be a rigid transform (orthonormal, right-handed rotation to {RIGID_TOL:g}, "
+            "last row 0 0 0 1)"
+        )
+    a2, a3, d1, d4, d5, d6, o1, o2, o3, o4, o5, o6 = _constants(params)
     pi = math.pi
     p5x, p5y, p5z = px - d6 * zx, py - d6 * zy, pz - d6 * zz
     r = math.hypot(p5x, p5y)
@@ -410,30 +425,24 @@ def _ik_single(params: UR5Params, T: NDArray[np.float64], ref: float) -> IKSolut
 
 
 def _pack_single(q: list[list[float]], valid: list[bool]) -> IKSolutions:
-    arr = np.array(q)
-    arr = np.pi - np.mod(np.pi - arr, _TWO_PI)
-    return IKSolutions(arr, np.array(valid))
+    return IKSolutions(_wrap(np.array(q)), np.array(valid))
 
 
-def _check_rigid_single(M: list[list[float]]) -> None:
-    c = [[M[0][j], M[1][j], M[2][j]] for j in range(3)]
-    worst = max(abs(v) for v in M[3][:3])
-    worst = max(worst, abs(M[3][3] - 1.0))
-    for i in range(3):
-        for j in range(i, 3):
-            dot = c[i][0] * c[j][0] + c[i][1] * c[j][1] + c[i][2] * c[j][2]
-            worst = max(worst, abs(dot - (1.0 if i == j else 0.0)))
-    x, y, z = c
-    det = (
-        z[0] * (x[1] * y[2] - x[2] * y[1])
-        + z[1] * (x[2] * y[0] - x[0] * y[2])
-        + z[2] * (x[0] * y[1] - x[1] * y[0])
-    )
-    if worst > RIGID_TOL or det <= 0:
-        raise InvalidParameterError(
-            f"T must be a rigid transform (orthonormal rotation with det +1 to {RIGID_TOL:g}, "
-            "last row 0 0 0 1)"
-        )
+_CONSTANTS: dict[int, tuple[weakref.ref[UR5Params], tuple[float, ...]]] = {}
+
+
+def _constants(params: UR5Params) -> tuple[float, ...]:
+    """(a2, a3, d1, d4, d5, d6, offsets 1..6) as floats, cached per (frozen) parameter object."""
+    hit = _CONSTANTS.get(id(params))
+    if hit is not None and hit[0]() is params:
+        return hit[1]
+    a, d = params.a, params.d
+    values = (float(a[1]), float(a[2]), *(float(d[i]) for i in (0, 3, 4, 5)))
+    values += tuple(params.theta_offset.tolist())
+    if len(_CONSTANTS) > 64:
+        _CONSTANTS.clear()
+    _CONSTANTS[id(params)] = (weakref.ref(params), values)
+    return values
 
 
 def branch(params: UR5Params, q: ArrayLike) -> NDArray[np.int64]:
