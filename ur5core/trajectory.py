@@ -251,7 +251,7 @@ def cartesian_dls(
         duration: length of the path [s] (> 0).
         hold: time the goal is held after the path [s] (>= 0).
         dt: integration and output step [s].
-        gain: closed-loop error gain [1/s] (>= 0).
+        gain: closed-loop error gain [1/s] (>= 0, with ``gain * dt < 1``).
         sigma_threshold: singular value below which damping starts (> 0).
         damping_max: damping at an exact singularity (>= 0).
 
@@ -270,6 +270,10 @@ def cartesian_dls(
     gain = positive(gain, "gain", allow_zero=True)
     eps = positive(sigma_threshold, "sigma_threshold")
     mu_max = positive(damping_max, "damping_max", allow_zero=True)
+    if gain * dt >= 1.0:
+        raise InvalidParameterError(
+            f"gain * dt must be below 1 (explicit Euler on the closed loop), got {gain * dt:g}"
+        )
     n_steps = int(round((T_len + hold) / dt))
     if n_steps < 1 or n_steps > MAX_STEPS:
         raise InvalidParameterError(

@@ -193,3 +193,5 @@ def test_cartesian_dls_bad_input(robot) -> None:
         cartesian_dls(p, Q_START, [0.3, 0.1, 0.2], dt=-1.0)
     with pytest.raises(ur5core.InvalidParameterError):
         cartesian_dls(p, Q_START, [0.3, 0.1, 0.2], duration=1e3, dt=1e-4)
+    with pytest.raises(ur5core.InvalidParameterError, match="gain"):
+        cartesian_dls(p, Q_START, [0.3, 0.1, 0.2], gain=2000.0, dt=1e-3)
