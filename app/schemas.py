@@ -270,6 +270,13 @@ class PlantVariation(Model):
 
     payload: Payload | None = None
     scale: Scale | None = None
+    armature: (
+        Annotated[float, Field(ge=0.0, le=10.0)]
+        | Annotated[
+            list[Annotated[float, Field(ge=0.0, le=10.0)]], Field(min_length=6, max_length=6)
+        ]
+        | None
+    ) = Field(None, description="reflected motor inertia added to M's diagonal [kg m^2]")
 
 
 ParamValue = float | bool | list[float] | list[list[float]] | str

@@ -161,6 +161,7 @@ def library_references() -> dict[str, float]:
     import timeit
 
     import ur5core
+    from app.config import Settings
     from ur5core import controllers
     from ur5core.simulation import Simulation
 
@@ -186,7 +187,7 @@ def library_references() -> dict[str, float]:
     for _ in range(5):
         t0 = time.perf_counter()
         sim = Simulation(robot, controllers.make("pd_gravity"), duration=10.0, output_rate=200.0)
-        next(iter(sim.chunks(0.25)))
+        next(iter(sim.chunks(Settings().run_chunk_duration)))
         firsts.append(time.perf_counter() - t0)
     ref["first_chunk"] = float(np.median(firsts))
     return ref

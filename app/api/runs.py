@@ -160,9 +160,8 @@ def delete_run(run_id: ExistingRun, runs: RunsDep) -> Response:
     if runs.is_active(run_id):
         view = runs.cancel(run_id)
         return JSONResponse(view, status_code=202)
-    if not runs.delete(run_id):
-        # It finished between the two calls: it is in the store now.
-        runs.delete(run_id)
+    if not runs.delete(run_id):  # it started between the two calls
+        return JSONResponse(runs.cancel(run_id), status_code=202)
     return Response(status_code=204)
 
 

@@ -67,6 +67,7 @@ class _LiveRun:
     started_at: float | None = None
     worker: int | None = None
     cancel_requested: bool = False
+    final: dict[str, Any] | None = None
     chunks: list[tuple[int, dict[str, NDArray[Any]]]] = field(default_factory=list)
     log: EventLog = field(default_factory=EventLog)
 
@@ -117,6 +118,7 @@ class RunService:
         self._lock = threading.RLock()
         self._live: dict[str, _LiveRun] = {}
         self._pending: deque[str] = deque()
+        self._to_persist: list[_LiveRun] = []
         self._seq = itertools.count(1)
         self._ctx = mp.get_context("spawn")
         self._workers: list[_Worker] = []
@@ -165,6 +167,7 @@ class RunService:
                 w.process.join(timeout=3)
         if self._reader is not None:
             self._reader.join(timeout=3)
+        self._flush()
         for w in self._workers:
             w.conn.close()
         self.store.close()
@@ -256,6 +259,8 @@ class RunService:
         with self._lock:
             run = self._live.get(run_id)
             if run is not None:
+                if run.final is not None and run.final["arrays"]:
+                    return dict(run.final["arrays"])
                 return _concat(list(run.chunks))
         if self.store.get(run_id) is None:
             return None
@@ -273,33 +278,38 @@ class RunService:
     def cancel(self, run_id: str) -> dict[str, Any] | None:
         with self._lock:
             run = self._live.get(run_id)
-            if run is None:
+            if run is None or run.final is not None:
                 return self.get(run_id)
             run.cancel_requested = True
             if run_id in self._pending:
                 self._pending.remove(run_id)
                 self._finish(run, "cancelled", reason="cancelled before it started")
-                return self.get(run_id)
-            if run.worker is not None:
+            elif run.worker is not None:
                 self._workers[run.worker].cancel.value = run.seq
                 timer = threading.Timer(_CANCEL_GRACE, self._force_cancel, (run_id, run.seq))
                 timer.daemon = True
                 timer.start()
-            return self._live_view(run)
+        self._flush()
+        return self.get(run_id)
 
     def delete(self, run_id: str) -> bool:
         """Remove a finished run from the store (active runs: use ``cancel``)."""
-        with self._lock:
-            if run_id in self._live:
-                return False
+        self._flush()
+        if self.is_active(run_id):
+            return False
         return self.store.delete(run_id)
 
     def is_active(self, run_id: str) -> bool:
+        """Queued or running (a finished run is not, even before it reaches the store)."""
         with self._lock:
-            return run_id in self._live
+            run = self._live.get(run_id)
+            return run is not None and run.final is None
 
     def exists(self, run_id: str) -> bool:
-        return self.is_active(run_id) or self.store.get(run_id) is not None
+        with self._lock:
+            if run_id in self._live:
+                return True
+        return self.store.get(run_id) is not None
 
     async def stream(self, run_id: str, last_event_id: int = 0) -> AsyncIterator[Event]:
         """Events after ``last_event_id``: what was missed first, then live until the end."""
@@ -357,7 +367,30 @@ class RunService:
             "n_samples": sum(len(c.get("t", ())) for _, c in run.chunks),
             "cancel_requested": run.cancel_requested,
             "urls": self.urls(run.id),
+        } | self._final_view(run)
+
+    @staticmethod
+    def _final_view(run: _LiveRun) -> dict[str, Any]:
+        if run.final is None:
+            return {}
+        f = run.final
+        view = {
+            k: f[k]
+            for k in (
+                "status",
+                "progress",
+                "config",
+                "metrics",
+                "info",
+                "reason",
+                "error",
+                "finished_at",
+            )
         }
+        view["events"] = f["events"] or []
+        if f["arrays"] and "t" in f["arrays"]:
+            view["n_samples"] = len(f["arrays"]["t"])
+        return view
 
     def _row_view(self, row: dict[str, Any]) -> dict[str, Any]:
         out = {
@@ -431,7 +464,9 @@ class RunService:
         error: str | None = None,
         reason: str | None = None,
     ) -> None:
-        """Persist the end of a run, close its event log, drop it from memory (lock held)."""
+        """Record the end of a run and close its event log (lock held); ``_flush`` stores it."""
+        if run.final is not None:  # already ended (e.g. a late message after a cancel)
+            return
         result = result or {}
         if arrays is None:
             arrays = _concat(run.chunks)
@@ -452,26 +487,44 @@ class RunService:
                 stream.append({"id": e.id, "event": e.name, "start_index": e.start_index, "n": n})
             else:
                 stream.append({"id": e.id, "event": e.name, "data": e.data})
-        try:
-            self.store.finish(
-                run.id,
-                status=status,
-                arrays=arrays or None,
-                progress=1.0 if status == "completed" else run.progress,
-                config=result.get("config", run.spec.get("config")),
-                metrics=result.get("metrics"),
-                info=result.get("info"),
-                events=result.get("events"),
-                reason=payload["reason"],
-                error=error,
-                stream=stream,
-                started_at=run.started_at,
-            )
-        except Exception:  # the store must not take the service down
-            log.exception("could not store the end of run %s", run.id)
-        self._live.pop(run.id, None)
+        run.status = status
+        if status == "completed":
+            run.progress = 1.0
+        run.final = {
+            "status": status,
+            "arrays": arrays or None,
+            "progress": run.progress,
+            "config": result.get("config", run.spec.get("config")),
+            "metrics": result.get("metrics"),
+            "info": result.get("info"),
+            "events": result.get("events"),
+            "reason": payload["reason"],
+            "error": error,
+            "stream": stream,
+            "started_at": run.started_at,
+            "finished_at": time.time(),
+        }
+        # Compressing and writing happen in _flush, outside the service's lock; the run
+        # stays in memory (finished) until it is in the store.
+        self._to_persist.append(run)
         if run.worker is not None and self._workers[run.worker].run_id == run.id:
             self._workers[run.worker].run_id = None
+
+    def _flush(self) -> None:
+        """Write finished runs to the store (caller must NOT hold the lock)."""
+        while True:
+            with self._lock:
+                if not self._to_persist:
+                    return
+                run = self._to_persist.pop(0)
+            final = dict(run.final or {})
+            final.pop("finished_at", None)  # the store stamps it
+            try:
+                self.store.finish(run.id, **final)
+            except Exception:  # the store must not take the service down
+                log.exception("could not store the end of run %s", run.id)
+            with self._lock:
+                self._live.pop(run.id, None)
 
     def _force_cancel(self, run_id: str, seq: int) -> None:
         with self._lock:
@@ -501,6 +554,7 @@ class RunService:
                 except Exception:
                     log.exception("run service message %r failed", msg[:3])
             self._check_workers()
+            self._flush()
 
     def _handle(self, msg: tuple[Any, ...]) -> None:
         kind, index = msg[0], msg[1]

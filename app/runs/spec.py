@@ -200,18 +200,14 @@ def _config(sim: Any) -> dict[str, Any]:
 
 
 def _params(variation: dict[str, Any] | None) -> Any:
+    """UR5Params from a request's ``plant`` / ``model`` (translated for ur5core)."""
     from ur5core import UR5Params
+    from ur5core.scenarios import apply_params_spec
 
-    params = UR5Params()
     if not variation:
-        return params
-    scale = variation.get("scale")
-    if scale:
-        params = params.scaled(**scale)
-    payload = variation.get("payload")
-    if payload:
-        params = params.with_payload(payload["mass"], payload.get("com", (0.0, 0.0, 0.0)))
-    return params
+        return UR5Params()
+    spec = {("scaled" if k == "scale" else k): v for k, v in variation.items()}
+    return apply_params_spec(UR5Params(), spec)
 
 
 def build_simulation(spec: dict[str, Any]) -> Any:

@@ -1,0 +1,94 @@
+"""Controllers and scenarios over HTTP against ur5core; a scenario run equals the library's."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import ur5core
+from ur5core import controllers, scenarios
+
+
+def test_controller_catalog_is_the_library_catalog(client) -> None:
+    r = client.get("/api/controllers")
+    assert r.status_code == 200
+    body = r.json()
+    assert [c["id"] for c in body] == list(controllers.names())
+    for item in body:
+        info = controllers.describe(item["id"])
+        assert item["family"] == info.family and item["section"] == info.section
+        assert item["law"] == info.law
+        assert item["schema"] == info.json_schema()
+        assert item["defaults"] == info.defaults()
+        for name, prop in item["schema"]["properties"].items():
+            assert "default" in prop, (item["id"], name)
+    one = client.get("/api/controllers/pd_gravity").json()
+    assert one["id"] == "pd_gravity"
+    assert one["schema"]["properties"]["kp"]["default"] == 300.0
+
+
+def test_scenarios_are_the_library_scenarios(client) -> None:
+    body = client.get("/api/scenarios").json()
+    assert [s["id"] for s in body] == list(scenarios.names())
+    one = client.get("/api/scenarios/4.1.2").json()
+    ref = scenarios.get("4.1.2").to_dict()
+    assert one["controller"] == ref["controller"] and one["duration"] == ref["duration"]
+    assert client.get("/api/scenarios/4.9.9").status_code == 404
+
+
+def wait_done(client, run_id: str, timeout: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        body = client.get(f"/api/runs/{run_id}").json()
+        if body["status"] not in ("queued", "running"):
+            return body
+        time.sleep(0.05)
+    raise AssertionError(body)
+
+
+@pytest.mark.parametrize(
+    ("request_body", "overrides"),
+    [
+        (
+            {"scenario": "4.1.2", "duration": 2.0, "output_rate": 100.0},
+            {"duration": 2.0, "output_rate": 100.0},
+        ),
+        (
+            {
+                "scenario": "4.2.3",
+                "duration": 1.0,
+                "output_rate": 100.0,
+                "model": {"scale": {"mass": 1.1}},
+            },
+            {"duration": 1.0, "output_rate": 100.0, "model": "mass x 1.1"},
+        ),
+    ],
+)
+def test_scenario_run_over_http_equals_the_library_run(client, request_body, overrides) -> None:
+    r = client.post("/api/runs", json=request_body)
+    assert r.status_code == 202, r.text
+    status = wait_done(client, r.json()["id"])
+    assert status["status"] == "completed"
+    data = client.get(f"/api/runs/{status['id']}/data").json()
+    kwargs = dict(overrides)
+    if kwargs.get("model") == "mass x 1.1":
+        kwargs["model"] = ur5core.UR5Params().scaled(mass=1.1)
+    ref = scenarios.run(request_body["scenario"], **kwargs)
+    np.testing.assert_allclose(data["t"], ref.t, rtol=0, atol=1e-12)
+    # same run up to the solver's tolerance (rtol 1e-7): the service streams it in chunks
+    np.testing.assert_allclose(data["q"], ref.q, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(data["tau"], ref.tau, rtol=1e-5, atol=1e-2)
+    assert status["metrics"].keys() == ref.metrics.to_dict().keys()
+
+
+def test_ilc_run_reports_its_convergence_bound(client) -> None:
+    r = client.post("/api/runs", json={"scenario": "4.1.6", "duration": 5.0, "output_rate": 50})
+    assert r.status_code == 202, r.text
+    status = wait_done(client, r.json()["id"])
+    assert status["status"] == "completed"
+    bound = status["info"]["ilc_bound"]
+    assert bound
+    # two ILC updates in 5 s (every 2.5 s), reported as the run's events
+    assert [e["kind"] for e in status["events"]].count("ilc_update") >= 1
