@@ -115,6 +115,7 @@ class RobotDrawing:
             )
         self._levels: tuple[Level, ...] = (Level.OK,) * 7
         self._ghost_count = -1
+        self._ghost_colors = np.tile(GHOST_COLOR, (MAX_GHOSTS, 1)).astype(np.uint8)
         self.ghosts_visible = True
 
     # -- updates ---------------------------------------------------------------------------
@@ -131,6 +132,8 @@ class RobotDrawing:
         n = len(frames)
         if not self.ghosts_visible:
             n = 0
+        if n == 0 and self._ghost_count == 0:
+            return  # already hidden: nothing to send
         positions = np.zeros((MAX_GHOSTS, 7, 3))
         wxyzs = np.tile([1.0, 0.0, 0.0, 0.0], (MAX_GHOSTS, 7, 1))
         scales = np.zeros(MAX_GHOSTS)
@@ -143,10 +146,13 @@ class RobotDrawing:
             h.batched_wxyzs = wxyzs[:, i]
             if n != self._ghost_count:
                 h.batched_scales = scales
-            if colors is not None:
-                c = np.tile(GHOST_COLOR, (MAX_GHOSTS, 1)).astype(np.uint8)
-                c[:n] = colors[:n]
+        c = np.tile(GHOST_COLOR, (MAX_GHOSTS, 1)).astype(np.uint8)
+        if colors is not None:
+            c[:n] = colors[:n]
+        if not np.array_equal(c, self._ghost_colors):
+            for h in self.ghosts:
                 h.batched_colors = c
+            self._ghost_colors = c
         self._ghost_count = n
 
     def tint_links(self, levels: tuple[Level, ...]) -> None:

@@ -411,7 +411,10 @@ class SceneServer:
         self.param_inputs = {}
         if info is None:
             return
-        self.law_md.content = f"`{info.id}` — {info.law}" if getattr(info, "law", "") else ""
+        # viser's markdown has no TeX: the law is shown as its LaTeX source.
+        self.law_md.content = (
+            f"**{info.title}** (report §{info.section}, id `{info.id}`)  \n`{info.law}`"
+        )
         with self.param_folder:
             for p in info.params:
                 if p.kind not in ("float", "int", "scalar") or p.default is None:

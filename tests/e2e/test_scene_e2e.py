@@ -9,6 +9,7 @@ import httpx
 import numpy as np
 import pytest
 from PIL import Image
+from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
 
 import ur5core
 
@@ -50,7 +51,20 @@ def joint_input(page, label: str):
     ).first
 
 
-def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page) -> None:
+def close_notices(page) -> None:
+    """Dismiss viser's toasts (e.g. "software WebGL") so they do not cover the view."""
+    close = page.locator(".mantine-Notification-closeButton")
+    for _ in range(5):
+        if close.count() == 0:
+            return
+        try:
+            close.first.click(timeout=2000, force=True)
+        except PlaywrightTimeoutError:  # it left on its own meanwhile: cosmetic only
+            return
+        page.wait_for_timeout(400)
+
+
+def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page, browser) -> None:
     robot = ur5core.UR5()
     state = scene_state(live_server)
     assert state["mode"] == "interactive" and state["view"]["reachable"] is True
@@ -67,6 +81,8 @@ def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page) -> None:
         return png if robot_blue_pixels(png).sum() > 400 else None
 
     png0 = wait_for(drawn, timeout=40)
+    close_notices(page)
+    png0 = drawn() or png0
     screenshot(page, "scene_home")
     assert png0, "the robot's meshes did not appear in the WebGL canvas"
     mask0 = robot_blue_pixels(png0)
@@ -97,3 +113,22 @@ def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page) -> None:
     png1 = wait_for(redrawn, timeout=20)
     screenshot(page, "scene_q1_90")
     assert png1, "the robot did not move on screen after q1 changed"
+
+    # The scene is shared on purpose: a new tab opens on the robot the first one moved, and
+    # drives the same robot. (The first tab is closed first: two software-WebGL tabs on a
+    # small machine are slow; the DOM is checked instead of pixels for the same reason.)
+    page.close()
+    other = browser.new_context(viewport={"width": 1400, "height": 900}).new_page()
+    try:
+        other.goto(live_server.scene_url)
+        other.wait_for_selector("canvas", timeout=30_000)
+        assert wait_for(lambda: joint_input(other, "q1").input_value() == "90", timeout=30)
+        box2 = joint_input(other, "q2")
+        box2.fill("-60")
+        box2.press("Enter")
+        assert wait_for(
+            lambda: abs(scene_state(live_server)["view"]["q"][1] + np.pi / 3) < 1e-3, timeout=30
+        )
+        assert scene_state(live_server)["view"]["q"][0] == pytest.approx(np.pi / 2, abs=1e-3)
+    finally:
+        other.context.close()
