@@ -155,7 +155,8 @@ class RunService:
                     w.conn.send(("stop",))
                 except (OSError, ValueError):
                     pass
-            busy = [w for w in self._workers if w.run_id is not None]
+            # Busy or still warming up: they would read "stop" only when done.
+            busy = [w for w in self._workers if w.run_id is not None or not w.ready]
             for run in list(self._live.values()):
                 self._finish(run, "interrupted", error="the service stopped during the run")
         for w in busy:

@@ -171,3 +171,49 @@ def test_token_guard_on_create_and_delete_reads_stay_open(tmp_path) -> None:
         )
         assert c.get("/api/runs").status_code == 200
         assert c.post("/api/fk", json={"q": Q}).status_code == 200
+
+
+RUN_KEYS = [
+    "scenario",
+    "controller",
+    "params",
+    "duration",
+    "q0",
+    "dq0",
+    "target",
+    "plant",
+    "model",
+    "output_rate",
+    "control_rate",
+    "torque_limits",
+    "label",
+]
+
+
+@st.composite
+def run_bodies(draw) -> dict:
+    """Run requests near valid ones: a real controller, its real parameter names, odd values."""
+    from ur5core import controllers, scenarios
+
+    body: dict = {"duration": 0.2, "output_rate": 20.0}
+    if draw(st.booleans()):
+        body["controller"] = draw(st.sampled_from(controllers.names()))
+        names = list(controllers.describe(body["controller"]).json_schema()["properties"])
+    else:
+        body["scenario"] = draw(st.sampled_from(scenarios.names()))
+        names = []
+    body["params"] = draw(st.dictionaries(st.sampled_from(names + ["kx"]), json_values, max_size=3))
+    for key in draw(st.lists(st.sampled_from(RUN_KEYS), max_size=3)):
+        body[key] = draw(json_values | st.floats(min_value=-1e300, max_value=1e300))
+    return body
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
+@given(body=run_bodies())
+def test_run_requests_never_get_a_5xx(raw_client, body) -> None:
+    r = raw_client.post("/api/runs", json=body)
+    assert r.status_code in (202, 422, 429), (body, r.text)
+    if r.status_code == 202:
+        raw_client.delete(f"/api/runs/{r.json()['id']}")
+    elif r.status_code == 422:
+        assert all(d["loc"][0] == "body" for d in r.json()["detail"])
