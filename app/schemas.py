@@ -30,7 +30,9 @@ __all__ = [
     "JointsRequest",
     "PlantVariation",
     "RunAccepted",
+    "RunPage",
     "RunRequest",
+    "RunView",
 ]
 
 MAX_ANGLE = 100.0  # [rad], many turns; joint limits are +-2 pi
@@ -348,3 +350,36 @@ class RunAccepted(BaseModel):
     id: str
     status: Literal["queued", "running"]
     urls: RunUrls
+
+
+class RunView(BaseModel):
+    """A run as ``GET /api/runs/{id}`` answers (documentation of the JSON)."""
+
+    id: str
+    status: Literal[
+        "queued", "running", "completed", "diverged", "cancelled", "interrupted", "failed"
+    ]
+    progress: float = Field(description="simulated fraction of the duration, 0..1")
+    t: float | None = Field(None, description="simulated time reached [s] (while running)")
+    source: str | None = Field(None, description="who launched it: api, scene, ...")
+    label: str | None = None
+    created_at: float = Field(description="Unix time [s]")
+    started_at: float | None = None
+    finished_at: float | None = None
+    request: dict[str, Any] = Field(description="the request as accepted")
+    config: dict[str, Any] | None = Field(None, description="what the run does (all values)")
+    metrics: dict[str, Any] | None = Field(None, description="steady-state error, settling, ...")
+    info: dict[str, Any] | None = Field(None, description="solver counts, the ILC bound, ...")
+    events: list[dict[str, Any]] = Field(description="discrete events (ILC updates, ...)")
+    reason: str | None = Field(None, description="why it diverged or was cancelled")
+    error: str | None = Field(None, description="why it failed or was interrupted")
+    n_samples: int
+    cancel_requested: bool
+    urls: RunUrls
+
+
+class RunPage(BaseModel):
+    items: list[RunView]
+    total: int
+    limit: int
+    offset: int

@@ -17,7 +17,7 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from ..deps import RequireToken, RunsDep
 from ..errors import NotFoundError
-from ..schemas import RunAccepted, RunRequest
+from ..schemas import RunAccepted, RunPage, RunRequest, RunView
 from ._convert import nested
 
 router = APIRouter(prefix="/api/runs", tags=["runs"])
@@ -55,7 +55,7 @@ def create_run(body: RunRequest, runs: RunsDep) -> JSONResponse:
     return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
 
 
-@router.get("")
+@router.get("", responses={200: {"model": RunPage}})
 def list_runs(
     runs: RunsDep,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
@@ -65,7 +65,7 @@ def list_runs(
     return runs.list(limit, offset)
 
 
-@router.get("/{run_id}")
+@router.get("/{run_id}", responses={200: {"model": RunView}})
 def get_run(run_id: ExistingRun, runs: RunsDep) -> dict[str, Any]:
     """Status (queued, running, completed, diverged, cancelled, interrupted, failed),
     progress, request, config, metrics, info (e.g. the ILC convergence bound), events."""
@@ -85,6 +85,7 @@ def _arrays(run_id: str, runs: Any) -> dict[str, np.ndarray]:
 
 
 @router.get("/{run_id}/data")
+@router.get("/{run_id}/data.json", include_in_schema=False)
 def run_data(run_id: ExistingRun, runs: RunsDep) -> JSONResponse:
     """Every signal as JSON arrays: ``t`` (N,), ``q``, ``dq``, ``tau``, ``qd``, ``dqd``, ``e``
     (N, 6), ``p``, ``p_d`` (N, 3), ... (the samples so far while the run is in flight)."""

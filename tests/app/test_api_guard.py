@@ -217,3 +217,30 @@ def test_run_requests_never_get_a_5xx(raw_client, body) -> None:
         raw_client.delete(f"/api/runs/{r.json()['id']}")
     elif r.status_code == 422:
         assert all(d["loc"][0] == "body" for d in r.json()["detail"])
+
+
+def test_settings_come_from_ur5_environment_variables(monkeypatch) -> None:
+    from app.config import Settings
+
+    monkeypatch.setenv("UR5_WORKERS", "3")
+    monkeypatch.setenv("UR5_QUEUE_SIZE", "7")
+    monkeypatch.setenv("UR5_API_TOKEN", "t")
+    monkeypatch.setenv("UR5_CORS_ORIGINS", "http://a.example, http://b.example")
+    s = Settings()
+    assert (s.workers, s.queue_size, s.api_token) == (3, 7, "t")
+    assert s.cors_origins == ["http://a.example", "http://b.example"]
+    monkeypatch.setenv("UR5_WORKERS", "0")
+    with pytest.raises(ValueError, match="workers"):
+        Settings()
+
+
+def test_cors_origins_are_honoured(tmp_path) -> None:
+    app = create_app(make_settings(tmp_path, cors_origins=["http://dash.example"]))
+    with TestClient(app) as c:
+        r = c.options(
+            "/api/fk",
+            headers={"Origin": "http://dash.example", "Access-Control-Request-Method": "POST"},
+        )
+        assert r.headers["access-control-allow-origin"] == "http://dash.example"
+        r = c.get("/api/robot", headers={"Origin": "http://evil.example"})
+        assert "access-control-allow-origin" not in r.headers

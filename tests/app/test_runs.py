@@ -283,3 +283,28 @@ def test_run_service_for_in_process_callers_is_thread_safe(runs_client) -> None:
     listed = [item["id"] for item in service.list(limit=100)["items"]]
     assert {v["id"] for v in results} <= set(listed)
     assert service.get("nope") is None and service.data("nope") is None
+
+
+def test_cartesian_run_streams_nan_references_as_null(runs_client) -> None:
+    c = runs_client
+    run_id = c.post("/api/runs", json={"scenario": "4.3.2", "duration": 0.5}).json()["id"]
+    events = read_sse(c, f"/api/runs/{run_id}/events")
+    assert events[-1]["event"] == "done"
+    streamed = concat_samples(events)
+    stored = c.get(f"/api/runs/{run_id}/data.json").json()
+    # a Cartesian controller has no joint reference: NaN in ur5core, null in JSON
+    assert stored["qd"][0] == [None] * 6
+    np.testing.assert_array_equal(streamed["qd"], as_float(stored["qd"]))
+    np.testing.assert_array_equal(streamed["p_d"], as_float(stored["p_d"]))
+    assert np.all(np.isfinite(as_float(stored["p_d"])))
+    assert ",nan," in c.get(f"/api/runs/{run_id}/data.csv").text.splitlines()[1]
+
+
+def test_store_is_sqlite_in_wal_mode(runs_client) -> None:
+    import sqlite3
+
+    path = runs_client.app.state.settings.data_dir / "runs.sqlite3"
+    with sqlite3.connect(path) as db:
+        assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        statuses = {row[0] for row in db.execute("SELECT status FROM runs")}
+    assert "completed" in statuses
