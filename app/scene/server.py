@@ -185,11 +185,12 @@ class SceneServer:
 
     # -- interactive gestures --------------------------------------------------------------
 
-    def set_target(self, T: NDArray[np.float64]) -> SceneView:
+    def set_target(self, T: NDArray[np.float64], *, move_gizmo: bool = True) -> SceneView:
+        """Target ``T_base_target`` (4, 4); the gizmo's own drags pass ``move_gizmo=False``."""
         with self._lock:
             self._leave_playback()
             view = self.state.set_target(T)  # type: ignore[union-attr]
-            self._render(view, move_target=False)
+            self._render(view, move_target=move_gizmo)
             return view
 
     def set_joints(self, q: NDArray[np.float64]) -> SceneView:
@@ -227,7 +228,7 @@ class SceneServer:
             T = np.eye(4)
             T[:3, :3] = _wxyz_to_matrix(np.asarray(self.gizmo.wxyz))
             T[:3, 3] = np.asarray(self.gizmo.position)
-            self.set_target(T)
+            self.set_target(T, move_gizmo=False)
 
     def _build_overlays(self) -> None:
         scene = self.server.scene
@@ -237,11 +238,10 @@ class SceneServer:
         self.locus = scene.add_cylinder(
             "/overlays/shoulder_locus",
             radius=d4,
-            height=1.6,
+            height=1.2,
             color=LEVEL_COLORS[Level.CAUTION],
             opacity=0.12,
-            position=(0.0, 0.0, 0.4),
-            wxyz=(0.7071068, 0.7071068, 0.0, 0.0),  # viser cylinders run along y: turn to z
+            position=(0.0, 0.0, 0.6),  # viser cylinders run along their z: joint 1's axis
             side="double",
             cast_shadow=False,
             receive_shadow=False,
