@@ -283,13 +283,32 @@ function buildSimAndPlant() {
   const sim = $("#sim-fields");
   sim.textContent = "";
   state.simFields = [];
-  for (const name of ["duration", "output_rate"]) {
+  const simNames = ["duration", "output_rate", ...["control_rate", "torque_limits"].filter((n) => props[n])];
+  const simLabels = { duration: "Duration", output_rate: "Output rate", control_rate: "Control rate", torque_limits: "Saturate torques at the joint limits" };
+  for (const name of simNames) {
     const s = { ...resolveRef(props[name] || defaultSimSchema()[name]) };
-    const opts = { label: name === "duration" ? "Duration" : "Output rate" };
+    const opts = { label: simLabels[name] };
+    if (name === "control_rate") {
+      opts.placeholder = "continuous";
+      const f = makeField(name, s, null, opts);
+      state.simFields.push(f);
+      sim.append(f.node);
+      continue;
+    }
+    if (name === "torque_limits") {
+      s.default = Boolean(s.default);
+      const f = makeField(name, s, null, { ...opts, wide: true });
+      state.simFields.push(f);
+      sim.append(f.node);
+      continue;
+    }
     if (s.default === undefined || s.default === null) {
       // The server picks the default (the controller's own duration, its output rate).
       const c = state.controller;
-      const d = name === "duration" ? (c?.default_duration ?? c?.duration) : (c?.default_output_rate ?? c?.output_rate);
+      const sc = state.scenarios.find((x) => x.controller === c?.id);
+      const d = name === "duration"
+        ? (c?.default_duration ?? c?.duration ?? sc?.duration)
+        : (c?.default_output_rate ?? c?.output_rate ?? sc?.output_rate);
       s.default = null;
       s.nullable = true;
       opts.placeholder = typeof d === "number" ? `default ${fmtNum(d)}` : "server default";
@@ -336,7 +355,7 @@ function selectController(id, { focusForm = false } = {}) {
   $("#ctrl-id").textContent = c.id;
   $("#ctrl-desc").textContent = c.description || "";
   renderLaw($("#ctrl-law"), c.law);
-  const schema = c.params || c.params_schema || c.schema || {};
+  const schema = [c.schema, c.params_schema, c.params].find((x) => x && !Array.isArray(x) && x.properties) || {};
   const root = $("#param-fields");
   root.textContent = "";
   state.paramFields = [];
@@ -385,7 +404,10 @@ function collectForm() {
   const params = {};
   for (const f of state.paramFields) params[f.name] = r.values[f.name];
   const body = { controller: state.controller.id, params };
-  for (const f of state.simFields) if (r.values[f.name] !== undefined) body[f.name] = r.values[f.name];
+  for (const f of state.simFields) {
+    const v = r.values[f.name];
+    if (v !== undefined && !(f.schema.type === "boolean" && v === false)) body[f.name] = v;
+  }
   const { out, changed } = buildGroups(state.plantFields);
   for (const g of Object.keys(out)) if (changed[g]) body[g] = out[g];
   return body;
@@ -529,9 +551,11 @@ function redrawLivePlot() {
   const run = state.run;
   if (!run || !window.Plotly || $("#view-control").hidden) return;
   const div = $("#live-plot");
-  div.style.height = run.kind === "joints" ? (NARROW() ? "900px" : "560px") : (run.kind === "task" ? "520px" : "400px");
-  window.Plotly.react(div, tracesFor(run.kind, run.data), layoutFor(run.kind, NARROW(), run.duration), PLOT_CONFIG);
+  const height = run.kind === "joints" ? (NARROW() ? 900 : 560) : (run.kind === "task" ? 520 : 400);
+  div.style.height = `${height}px`;
+  window.Plotly.react(div, tracesFor(run.kind, run.data), layoutFor(run.kind, NARROW(), run.duration, height), PLOT_CONFIG);
   run.drawn = run.data.t.length;
+  run.drawnKind = run.kind;
   updatePointCount();
 }
 
@@ -543,32 +567,46 @@ function appendSamples(start, arrays) {
   let from = 0;
   if (start !== undefined && start !== null) {
     if (start > d.t.length) {
-      run.gap = true; // missed samples: the full data is fetched at the end
-    } else if (start < d.t.length) {
-      from = d.t.length - start; // overlap with what we have
+      run.gap = true; // missed samples: the stored data is fetched at the end
+      return;
     }
+    from = d.t.length - start; // overlap with what we have
   }
   if (from >= n) return;
-  const chunk = {};
   for (const [k, v] of Object.entries(arrays)) {
     if (!Array.isArray(v)) continue;
-    const part = v.slice(from);
-    chunk[k] = part;
     if (!d[k]) d[k] = [];
-    for (const x of part) d[k].push(x);
+    for (let i = from; i < v.length; i++) d[k].push(v[i]);
   }
-  const div = $("#live-plot");
-  const kinds = plotKinds(run);
-  if (!$("#plot-tabs").querySelector(`[data-plot="${kinds.at(-1)}"]`)) renderPlotTabs();
-  if (window.Plotly && div.data && run.drawn === d.t.length - chunk.t.length && !$("#view-control").hidden) {
-    const ext = extensionFor(run.kind, chunk);
-    window.Plotly.extendTraces(div, { x: ext.x, y: ext.y }, ext.indices);
-    run.drawn = d.t.length;
-    updatePointCount();
-  } else {
-    redrawLivePlot();
-  }
+  if (!$("#plot-tabs").querySelector(`[data-plot="${plotKinds(run).at(-1)}"]`)) renderPlotTabs();
   if (run.duration && d.t.length) setProgress(Math.max(run.progress || 0, d.t.at(-1) / run.duration));
+  scheduleDraw(run);
+}
+
+// Samples arrive faster than a browser redraws six subplots: draw at most ~6 times a second.
+function scheduleDraw(run) {
+  if (run.drawTimer) return;
+  run.drawTimer = setTimeout(() => {
+    run.drawTimer = null;
+    flushDraw(run);
+  }, 160);
+}
+
+function flushDraw(run) {
+  if (state.run !== run || !window.Plotly || $("#view-control").hidden) return;
+  const div = $("#live-plot");
+  const d = run.data;
+  if (!div.data || run.drawnKind !== run.kind || run.drawn > d.t.length) {
+    redrawLivePlot();
+    return;
+  }
+  if (run.drawn === d.t.length) return;
+  const chunk = {};
+  for (const [k, v] of Object.entries(d)) if (Array.isArray(v)) chunk[k] = v.slice(run.drawn);
+  const ext = extensionFor(run.kind, chunk);
+  window.Plotly.extendTraces(div, { x: ext.x, y: ext.y }, ext.indices);
+  run.drawn = d.t.length;
+  updatePointCount();
 }
 
 function normalizeData(raw) {
@@ -596,6 +634,10 @@ async function openRun(id, { label } = {}) {
   state.run = { id, info: null, data: emptyData(), kind: state.run?.kind || "joints", progress: 0, drawn: 0 };
   const run = state.run;
   $("#live-id").textContent = `#${shortId(id)}`;
+  $("#live-id").title = String(id);
+  $("#live-body").dataset.run = String(id);
+  $("#live-body").dataset.state = "loading";
+  $("#live-reason").textContent = "";
   $("#live-name").textContent = label || "";
   setStatus("queued");
   for (const [sel, ext] of [["#live-csv", "data.csv"], ["#live-json", "data"]]) {
@@ -623,10 +665,32 @@ async function openRun(id, { label } = {}) {
   redrawLivePlot();
   if (LIVE.has(info.status)) {
     setProgress(info.progress ?? 0);
+    $("#live-body").dataset.state = "live";
     stream(run);
   } else {
     await finishRun(run, info);
   }
+}
+
+/**
+ * The stored run after its stream ended. The store may lag the stream by a moment, so
+ * ask again while it still says queued/running; fall back on the stream's last word.
+ */
+async function settledInfo(run, last) {
+  const fallback = { ...run.info, ...last, status: last.status || "completed" };
+  for (let i = 0; i < 40; i++) {
+    let info;
+    try {
+      info = await api.get(`/api/runs/${run.id}`, `Loading run ${run.id}`);
+    } catch (err) {
+      reportError(err);
+      return fallback;
+    }
+    if (!LIVE.has(info.status)) return info;
+    await new Promise((r) => setTimeout(r, 250));
+    if (state.run !== run) return fallback;
+  }
+  return fallback;
 }
 
 function parseEvent(ev) {
@@ -662,14 +726,7 @@ function stream(run) {
     src.close();
     run.source = null;
     if (state.run !== run) return;
-    let info = run.info;
-    try {
-      info = await api.get(`/api/runs/${run.id}`, `Loading run ${run.id}`);
-    } catch (err) {
-      reportError(err);
-      info = { ...run.info, status: m.status || "completed", metrics: m.metrics };
-    }
-    await finishRun(run, info);
+    await finishRun(run, await settledInfo(run, m));
   });
   src.addEventListener("error", async (ev) => {
     if (state.run !== run) return;
@@ -680,11 +737,7 @@ function stream(run) {
       run.source = null;
       const msg = (m && (m.message || m.detail || m.error)) || ev.data;
       notify(`Run ${run.id}: ${msg}`, "error", "The run failed");
-      let info = { ...run.info, status: (m && m.status) || "error" };
-      try {
-        info = await api.get(`/api/runs/${run.id}`, `Loading run ${run.id}`);
-      } catch { /* keep what we have */ }
-      await finishRun(run, info);
+      await finishRun(run, await settledInfo(run, { status: "failed", ...(m || {}) }));
       return;
     }
     if (src.readyState === EventSource.CLOSED) {
@@ -720,8 +773,10 @@ async function finishRun(run, info) {
     }
   }
   renderMetrics($("#metrics"), info);
+  if (state.run === run) $("#live-body").dataset.state = hasData ? "final" : "live";
+  $("#live-reason").textContent = info.reason ? `— ${info.reason}` : "";
   if (["diverged", "interrupted", "cancelled", "failed"].includes(info.status)) {
-    const why = info.error || info.message || info.info?.reason || "";
+    const why = info.reason || info.error || info.message || "";
     notify(`Run ${run.id} ended ${info.status}${why ? `: ${why}` : "."}`, "error", `Run ${info.status}`);
   }
 }
@@ -738,9 +793,13 @@ const METRIC_LABELS = {
   peak_torque: ["Peak torque", "N·m"],
   rms_torque: ["RMS torque", "N·m"],
   effort: ["Effort", "N²·m²·s"],
+  max_final_error: ["Largest final error", "rad"],
+  relative_rms_error: ["Relative RMS error", ""],
   final_task_error: ["Final task-space error", "m"],
   task_final_error: ["Final task-space error", "m"],
   task_rms_error: ["Task-space RMS error", "m"],
+  task_settling_time: ["Task-space settling time", "s"],
+  saturated: ["Torque beyond the limits", ""],
 };
 const METRIC_ORDER = Object.keys(METRIC_LABELS);
 
@@ -810,38 +869,91 @@ function flatEntries(obj, prefix = "", out = []) {
   return out;
 }
 
-function renderRunInfo(root, info) {
-  const extra = info?.info;
-  if (extra && typeof extra === "object" && Object.keys(extra).length) {
-    root.append(el("h3", { text: "Controller information" }));
-    const entries = flatEntries(extra);
-    const bound = entries.find(([k]) => /bound|alpha/i.test(k));
-    const dl = el("dl", { class: "kv run-info" });
-    for (const [k, v] of entries) {
-      const shown = Array.isArray(v) ? (v.length > 12 ? `${v.length} values, last ${fmtMetric(v.at(-1))}` : v.map(fmtMetric).join(", ")) : fmtMetric(v);
-      dl.append(el("dt", { text: k.replace(/_/g, " ") }), el("dd", { "data-info": k, text: shown }));
+const INFO_LABELS = {
+  solver: "Integrator",
+  steps: "Integrator steps",
+  dynamics_evaluations: "Dynamics evaluations",
+  jacobian_evaluations: "Jacobian evaluations",
+  wall_time: "Wall time [s]",
+  real_time_factor: "Faster than real time by",
+  samples: "Output samples",
+};
+
+function renderIlcBound(root, b, info) {
+  const kp = typeof b.kp === "number" ? b.kp : ilcKpMin(info);
+  const alpha = Number(b.alpha ?? b.kp_min);
+  const gamma = b.gamma;
+  const ok = b.satisfied ?? (kp !== null && kp > alpha && (gamma === undefined || gamma >= (b.gamma_min ?? 2)));
+  root.append(el("h3", { text: "ILC convergence condition" }));
+  const dl = el("dl", { class: "kv", "data-ilc-bound": "" });
+  dl.append(
+    el("dt", { text: "condition" }), el("dd", { text: `λmin(Kp) > α and γ ≥ ${fmtNum(b.gamma_min ?? 2)}` }),
+    el("dt", { text: "α = max ‖∂g/∂q‖ (computed)" }), el("dd", { "data-info": "alpha", text: `${fmtNum(alpha)} N·m/rad${b.samples ? ` (over ${b.samples} configurations)` : ""}` }),
+    el("dt", { text: "this run" }), el("dd", { text: `Kp = ${fmtNum(kp)}, γ = ${fmtNum(gamma)}` }),
+  );
+  if (typeof b.contraction === "number") dl.append(el("dt", { text: "contraction factor" }), el("dd", { text: fmtNum(b.contraction) }));
+  root.append(dl);
+  root.append(el("div", {
+    class: `callout ${ok ? "ok" : "warn"}`, "data-ilc-satisfied": String(Boolean(ok)),
+    text: ok
+      ? `Satisfied: Kp = ${fmtNum(kp)} exceeds the bound α ≈ ${fmtNum(alpha)} N·m/rad, so the iterations converge.`
+      : `Not satisfied: convergence needs Kp > ${fmtNum(alpha)} N·m/rad and γ ≥ ${fmtNum(b.gamma_min ?? 2)}.`,
+  }));
+  if (b.source) root.append(el("p", { class: "muted small", text: `Source: ${b.source}.` }));
+}
+
+function renderIterations(root, events) {
+  root.append(el("h3", { text: `ILC iterations (${events.length})` }));
+  const head = el("tr", {}, ...["Iteration", "t [s]", "‖e‖ [rad]", "‖q̇‖ [rad/s]", "‖û‖ [N·m]"].map((h, i) => el("th", { scope: "col", class: i ? "num" : "", text: h })));
+  const body = el("tbody");
+  const shown = events.length <= 12 ? events : [...events.slice(0, 5), null, ...events.slice(-5)];
+  for (const e of shown) {
+    if (e === null) {
+      body.append(el("tr", {}, el("td", { colspan: "5", class: "muted small", text: `… ${events.length - 10} more iterations …` })));
+      continue;
     }
-    root.append(dl);
-    if (bound) {
-      const kpMin = ilcKpMin(info);
-      const b = Number(bound[1]);
-      const text = Number.isFinite(b)
-        ? `Theoretical convergence bound: λmin(Kp) must exceed α ≈ ${fmtNum(b)} N·m/rad` +
-          (kpMin !== null ? `; this run has λmin(Kp) = ${fmtNum(kpMin)} → ${kpMin > b ? "satisfied" : "not satisfied"}.` : ".")
-        : `Theoretical bound: ${bound[1]}`;
-      root.append(el("div", { class: `callout ${kpMin !== null && kpMin <= b ? "warn" : "info"}`, "data-ilc-bound": "", text }));
-    }
+    const d = e.data || {};
+    const uhat = Array.isArray(d.u_hat) ? Math.hypot(...d.u_hat) : null;
+    body.append(el("tr", { "data-iteration": String(d.iteration ?? "") },
+      el("td", { class: "mono", text: String(d.iteration ?? "—") }),
+      el("td", { class: "num", text: fmtMetric(e.t) }),
+      el("td", { class: "num", text: fmtMetric(d.error_norm) }),
+      el("td", { class: "num", text: fmtMetric(d.speed_norm) }),
+      el("td", { class: "num", text: fmtMetric(uhat) })));
   }
-  const events = info?.events;
-  if (Array.isArray(events) && events.length) {
-    root.append(el("h3", { text: `Events (${events.length})` }));
+  root.append(el("div", { class: "table-wrap" }, el("table", { class: "data ilc-table" }, el("thead", {}, head), body)));
+}
+
+function renderRunInfo(root, info) {
+  const extra = info?.info && typeof info.info === "object" ? { ...info.info } : null;
+  const bound = extra && (extra.ilc_bound || extra.ilc);
+  if (bound && typeof bound === "object") {
+    delete extra.ilc_bound;
+    renderIlcBound(root, bound, info);
+  }
+  const events = Array.isArray(info?.events) ? info.events : [];
+  const iterations = events.filter((e) => e && (e.kind === "ilc_update" || e.type === "ilc_update"));
+  if (iterations.length) renderIterations(root, iterations);
+  const others = events.filter((e) => !iterations.includes(e));
+  if (others.length) {
+    root.append(el("h3", { text: `Events (${others.length})` }));
     const ul = el("ul", { class: "small mono events" });
-    for (const e of events.slice(0, 50)) {
+    for (const e of others.slice(0, 50)) {
       const t = e.t !== undefined ? `t = ${fmtNum(e.t)} s · ` : "";
       const rest = typeof e === "object" ? (e.message || e.kind || e.type || JSON.stringify(e)) : String(e);
       ul.append(el("li", { text: `${t}${rest}` }));
     }
     root.append(ul);
+  }
+  if (extra && Object.keys(extra).length) {
+    const det = el("details", { class: "solver-info" }, el("summary", { class: "small", text: "Solver details" }));
+    const dl = el("dl", { class: "kv run-info" });
+    for (const [k, v] of flatEntries(extra)) {
+      const shown = Array.isArray(v) ? (v.length > 12 ? `${v.length} values` : v.map(fmtMetric).join(", ")) : fmtMetric(v);
+      dl.append(el("dt", { text: INFO_LABELS[k] || k.replace(/_/g, " ") }), el("dd", { "data-info": k, text: k === "real_time_factor" && typeof v === "number" ? `${fmtNum(v)}×` : shown }));
+    }
+    det.append(dl);
+    root.append(det);
   }
 }
 
@@ -1019,8 +1131,9 @@ async function overlay() {
   $("#overlay-empty").hidden = true;
   const div = $("#overlay-plot");
   div.hidden = false;
-  div.style.height = NARROW() ? "420px" : "440px";
-  await window.Plotly.react(div, traces, overlayLayout(unit, NARROW()), PLOT_CONFIG);
+  const height = NARROW() ? 420 : 440;
+  div.style.height = `${height}px`;
+  await window.Plotly.react(div, traces, overlayLayout(unit, NARROW(), height), PLOT_CONFIG);
   div.dataset.traces = String(traces.length);
   renderComparison($("#overlay-metrics"), rows);
 }
@@ -1173,7 +1286,7 @@ async function computeFk() {
 }
 
 function angleText(v) {
-  return unit() === "deg" ? `${(v / DEG).toFixed(2)}°` : v.toFixed(4);
+  return unit() === "deg" ? `${(v / DEG).toFixed(1)}°` : v.toFixed(3);
 }
 
 async function solveIk() {
@@ -1261,24 +1374,31 @@ async function singularityReport(q) {
     return;
   }
   out.textContent = "";
-  const near = s.near || {};
-  const nearList = typeof near === "object" ? Object.entries(near).filter(([, v]) => v).map(([k]) => k) : near ? ["any"] : [];
-  const dl = el("dl", { class: "kv" });
-  const rows = [
-    ["det J", s.det, "m³"],
-    ["shoulder factor c2·a2 + c23·a3 + s234·d5", s.shoulder, "m"],
-    ["elbow factor sin q3", s.elbow, ""],
-    ["wrist factor sin q5", s.wrist, ""],
-    ["manipulability √det(JJᵀ)", s.manipulability, ""],
-    ["condition number", s.condition, ""],
+  const nearOf = (k) => Boolean(s[`near_${k}`] ?? (s.near && typeof s.near === "object" ? s.near[k] : false));
+  const num = (v, u) => (typeof v === "number" ? `${Number.isFinite(v) ? fmtNum(v) : "∞"}${u ? ` ${u}` : ""}` : "—");
+  const factors = [
+    ["shoulder", "Shoulder", "distance of the wrist centre from the shoulder-singular plane", s.shoulder, "m"],
+    ["elbow", "Elbow", "distance of the elbow from the shoulder–wrist line", s.elbow, "m"],
+    ["wrist", "Wrist", "angle between the joint-6 and joint-4 axes", s.wrist, "rad"],
   ];
-  for (const [k, v, u] of rows) {
-    if (v === undefined) continue;
-    dl.append(el("dt", { text: k }), el("dd", { text: `${typeof v === "number" ? (Number.isFinite(v) ? fmtNum(v) : "∞") : fmtMetric(v)}${u ? ` ${u}` : ""}` }));
+  const body = el("tbody");
+  for (const [k, name, what, v, u] of factors) {
+    const near = nearOf(k);
+    body.append(el("tr", { "data-factor": k, class: near ? "near" : "" },
+      el("th", { scope: "row" }, el("div", { text: name }), el("div", { class: "muted small", text: what })),
+      el("td", { class: "num", text: num(v, u) + (u === "rad" && typeof v === "number" ? ` (${(v / DEG).toFixed(1)}°)` : "") }),
+      el("td", {}, el("span", { class: `chip ${near ? "interrupted" : "completed"}`, text: near ? "near" : "clear" }))));
   }
-  out.append(dl);
-  if (nearList.length) {
-    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near a singularity: ${nearList.join(", ")}. Joint velocities grow without bound along the lost direction.` }));
+  out.append(el("div", { class: "table-wrap" }, el("table", { class: "data sing-table" },
+    el("thead", {}, el("tr", {}, el("th", { scope: "col", text: "Factor of det J" }), el("th", { scope: "col", class: "num", text: "Value" }), el("th", { scope: "col", text: "" }))),
+    body)));
+  out.append(el("dl", { class: "kv", style: "margin-top:10px" },
+    el("dt", { text: "det J" }), el("dd", { text: num(s.det, "m³") }),
+    el("dt", { text: "manipulability √det(J Jᵀ)" }), el("dd", { text: num(s.manipulability) }),
+    el("dt", { text: "condition number of J" }), el("dd", { text: num(s.condition) })));
+  const nearList = factors.filter(([k]) => nearOf(k)).map(([, name]) => name.toLowerCase());
+  if (nearList.length || s.near === true) {
+    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near a ${nearList.join(" and ") || ""} singularity: the arm loses a direction of motion and joint velocities grow without bound along it.` }));
   } else {
     out.append(el("div", { class: "callout ok", "data-sing": "regular", text: "Regular configuration: no singularity nearby." }));
   }
@@ -1365,6 +1485,7 @@ async function main() {
   for (const sel of ["#overlay-signal", "#overlay-joint"]) {
     $(sel).addEventListener("change", () => { if (!$("#overlay-plot").hidden) overlay(); });
   }
+  window.addEventListener("hashchange", () => showView(location.hash.slice(1), { push: false }));
   let resizeTimer = null;
   window.addEventListener("resize", () => {
     clearTimeout(resizeTimer);

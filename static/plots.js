@@ -33,6 +33,7 @@ export function errorRows(d) {
 }
 
 export function taskErrorRows(d) {
+  if (d.e_p && d.e_p.length) return d.e_p;
   if (!d.p || !d.p_d) return null;
   return d.p.map((row, i) => row.map((x, j) => (d.p_d[i] ? d.p_d[i][j] - x : null)));
 }
@@ -85,8 +86,8 @@ export function tracesFor(kind, d) {
         hovertemplate: `p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
       });
       traces.push({
-        x: tx(), y: col(d.p_d, a), name: `p_d,${AXES[a]} (desired)`, mode: "lines", xaxis: "x", yaxis: "y",
-        line: { color: JOINT_COLORS[a], width: 1.1, dash: "dash" },
+        x: tx(), y: col(d.p_d, a), name: "p_d (dashed)", mode: "lines", xaxis: "x", yaxis: "y",
+        legendgroup: "pd", showlegend: a === 0, line: { color: JOINT_COLORS[a], width: 1.1, dash: "dash" },
         hovertemplate: `desired p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
       });
     }
@@ -123,8 +124,9 @@ function axis(title, extra = {}) {
   };
 }
 
-export function layoutFor(kind, narrow, duration) {
+export function layoutFor(kind, narrow, duration, height) {
   const L = baseLayout();
+  if (height) L.height = height;
   const xr = duration ? { range: [0, duration] } : {};
   if (kind === "joints") {
     const rows = narrow ? 6 : 3;
@@ -167,8 +169,9 @@ export function overlaySeries(signal, joint, d) {
   return { t, y: norm(errorRows(d)), unit: "‖e‖ [rad]" };
 }
 
-export function overlayLayout(unit, narrow) {
+export function overlayLayout(unit, narrow, height) {
   const L = baseLayout();
+  if (height) L.height = height;
   L.xaxis = axis("t [s]");
   L.yaxis = axis(unit, unit.startsWith("‖") ? { type: "log", exponentformat: "power" } : {});
   L.legend = narrow ? { orientation: "h", x: 0, y: -0.2 } : { orientation: "v", x: 1.01, y: 1 };
