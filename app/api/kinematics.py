@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from fastapi import APIRouter
 
+from ur5core.errors import UR5Error
+
 from ..deps import RobotDep, SettingsDep
 from ..errors import FieldError
 from ..schemas import (
@@ -96,7 +98,11 @@ async def inverse_kinematics(body: IKRequest, robot: RobotDep) -> IKResponse:
     reach is not an error: every slot is then ``valid: false``.
     """
     T = _target_pose(body)
-    sol = robot.ik(T, q6_ref=body.q6_ref)
+    field = "T" if body.T is not None else "quaternion_wxyz"
+    try:
+        sol = robot.ik(T, q6_ref=body.q6_ref)
+    except UR5Error as exc:  # e.g. a rotation part that is not a rotation
+        raise FieldError(["body", field], str(exc), type(exc).__name__) from None
     q, valid = np.asarray(sol.q), np.asarray(sol.valid)
     labels = _branch_labels()
     solutions = [
@@ -131,7 +137,10 @@ async def inverse_kinematics_batch(
     """IK of a list of poses: q (n, 8, 6) with null where invalid, valid (n, 8)."""
     check_batch(len(body.T), settings, "T")
     T = np.asarray(body.T, dtype=np.float64)
-    sol = robot.ik(T, q6_ref=body.q6_ref)
+    try:
+        sol = robot.ik(T, q6_ref=body.q6_ref)
+    except UR5Error as exc:
+        raise FieldError(["body", "T"], str(exc), type(exc).__name__) from None
     nearest = None
     if body.q_ref is not None:
         nearest = nested(np.asarray(robot.ik_nearest(T, body.q_ref), dtype=np.float64))

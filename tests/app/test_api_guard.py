@@ -110,6 +110,11 @@ def test_422_names_the_field(raw_client) -> None:
     bad = [[2.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
     r = raw_client.post("/api/ik", json={"T": bad})
     assert r.status_code == 422, r.text
+    assert r.json()["detail"][0]["loc"] == ["body", "T"]
+    assert raw_client.post("/api/ik/batch", json={"T": [bad]}).json()["detail"][0]["loc"] == [
+        "body",
+        "T",
+    ]
     r = raw_client.post("/api/ik", json={"position": [0.1, 0.2, 0.3], "quaternion_wxyz": [0] * 4})
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "quaternion_wxyz"]
@@ -244,3 +249,18 @@ def test_cors_origins_are_honoured(tmp_path) -> None:
         assert r.headers["access-control-allow-origin"] == "http://dash.example"
         r = c.get("/api/robot", headers={"Origin": "http://evil.example"})
         assert "access-control-allow-origin" not in r.headers
+
+
+def test_an_internal_error_is_a_clean_500_without_a_traceback(tmp_path, monkeypatch) -> None:
+    app = create_app(make_settings(tmp_path))
+    with TestClient(app, raise_server_exceptions=False) as c:
+
+        def broken(q):
+            raise RuntimeError("secret internal detail")
+
+        monkeypatch.setattr(app.state.robot, "frames", broken)
+        r = c.post("/api/fk", json={"q": Q})
+    assert r.status_code == 500
+    body = r.json()
+    assert body["detail"] == "internal error" and len(body["error_id"]) == 12
+    assert "secret" not in r.text and "Traceback" not in r.text
