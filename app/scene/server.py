@@ -109,7 +109,7 @@ class SceneServer:
         self.port = self.server.get_port()
         srv = self.server
         srv.scene.set_up_direction("+z")
-        srv.initial_camera.position = (0.55, -1.25, 0.75)
+        srv.initial_camera.position = (0.5, -1.1, 0.7)
         srv.initial_camera.look_at = (-0.15, 0.0, 0.3)
         srv.gui.configure_theme(
             control_layout="floating", control_width="medium", show_share_button=False

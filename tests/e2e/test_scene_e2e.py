@@ -54,14 +54,14 @@ def joint_input(page, label: str):
 def close_notices(page) -> None:
     """Dismiss viser's toasts (e.g. "software WebGL") so they do not cover the view."""
     close = page.locator(".mantine-Notification-closeButton")
-    for _ in range(5):
+    for _ in range(3):
         if close.count() == 0:
             return
         try:
             close.first.click(timeout=2000, force=True)
         except PlaywrightTimeoutError:  # it left on its own meanwhile: cosmetic only
-            return
-        page.wait_for_timeout(400)
+            pass
+        wait_for(lambda: close.count() == 0, timeout=3, period=0.3)
 
 
 def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page, browser) -> None:
