@@ -294,7 +294,7 @@ class SceneServer:
         def _(_e: Any) -> None:
             if self._syncing:
                 return
-            k = self.labels.index(self.branch_dd.value)
+            k = int(str(self.branch_dd.value).split(":", 1)[0])  # labels read "k: text"
             if not self.set_branch(k):
                 with self._lock:
                     self._sync_branch_dropdown(self.state.view)  # type: ignore[union-attr]
@@ -489,7 +489,7 @@ class SceneServer:
         )
         self._syncing = True
         try:
-            self.time_slider.max = max(clip.duration, 0.01)
+            self.time_slider.max = float(clip.t[-1]) if clip.duration > 0 else 0.01
             self.time_slider.min = float(clip.t[0])
             self.time_slider.disabled = False
             self.play_btn.disabled = False

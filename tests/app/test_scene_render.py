@@ -1,0 +1,131 @@
+"""What the viser layer sends for a view: poses, ghosts, the unreachable mark, tints, labels.
+
+A real ``viser.ViserServer`` (on a free port, no browser); the handles' properties are what
+every connected client receives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene.render import GHOST_COLOR, matrix_to_wxyz, tint
+from app.scene.server import SceneServer
+from app.scene.state import Level
+
+
+def quat_to_matrix(wxyz) -> np.ndarray:
+    w, x, y, z = wxyz
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def scene():
+    s = SceneServer(host="127.0.0.1", port=0)
+    s.start()
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
+def test_matrix_to_wxyz_round_trips(rng) -> None:
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.random(200, random_state=1).as_matrix()
+    q = matrix_to_wxyz(R)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-12)
+    for Ri, qi in zip(R, q, strict=True):
+        np.testing.assert_allclose(quat_to_matrix(qi), Ri, atol=1e-9)
+
+
+def drawn_pose(handle) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(np.asarray(handle.wxyz))
+    T[:3, 3] = handle.position
+    return T
+
+
+def test_solid_robot_and_ghosts_reach_the_target(scene, robot) -> None:
+    q = np.array([0.4, -1.1, 1.3, -1.6, 1.2, 0.3])
+    T = robot.fk(q)
+    view = scene.set_target(T)
+    assert view.reachable
+    # The solid robot's last link frame is at the target (flange = DH frame 6).
+    np.testing.assert_allclose(drawn_pose(scene.drawing.link_frames[6]), T, atol=1e-6)
+    assert not scene.unreachable_mark.visible
+    # One ghost instance per other valid branch, each with its flange at the target.
+    scales = np.asarray(scene.drawing.ghosts[6].batched_scales)
+    n = len(view.ghosts)
+    assert n == int(view.valid.sum()) - 1 and np.all(scales[:n] == 1) and np.all(scales[n:] == 0)
+    pos = np.asarray(scene.drawing.ghosts[6].batched_positions)
+    np.testing.assert_allclose(pos[:n], np.tile(T[:3, 3], (n, 1)), atol=1e-5)
+    # Each ghost is drawn where its branch's links are, and differs from the solid robot.
+    F = robot.frames(view.solutions[list(view.ghosts)])  # (n, 7, 4, 4)
+    spread = np.zeros(n)
+    for i in range(7):
+        got = np.asarray(scene.drawing.ghosts[i].batched_positions)[:n]
+        np.testing.assert_allclose(got, F[:, i, :3, 3], atol=1e-5)
+        solid = np.asarray(scene.drawing.link_frames[i].position)
+        spread = np.maximum(spread, np.linalg.norm(got - solid, axis=1))
+    assert np.all(spread > 1e-3)
+    # The joint sliders show the solid robot's angles in degrees.
+    np.testing.assert_allclose([s.value for s in scene.sliders], np.degrees(view.q), atol=0.051)
+
+
+def test_unreachable_target_is_marked_and_the_robot_stays(scene, robot) -> None:
+    q = np.array([0.4, -1.1, 1.3, -1.6, 1.2, 0.3])
+    scene.set_target(robot.fk(q))
+    before = drawn_pose(scene.drawing.link_frames[6])
+    T = robot.fk(q)
+    T[:3, 3] = [0.0, -1.4, 0.4]
+    view = scene.set_target(T)
+    assert not view.reachable
+    assert scene.unreachable_mark.visible and scene.unreachable_label.visible
+    np.testing.assert_allclose(drawn_pose(scene.drawing.link_frames[6]), before, atol=1e-9)
+    assert np.all(np.asarray(scene.drawing.ghosts[0].batched_scales) == 0)
+    assert "unreachable" in scene.ik_status.content.lower()
+    np.testing.assert_allclose(scene.gizmo.position, T[:3, 3])
+    assert all("(unreachable)" in label for label in scene.branch_dd.options)
+
+
+def test_branch_selector_switches_the_solid_robot(scene, robot) -> None:
+    q = np.array([0.4, -1.1, 1.3, -1.6, 1.2, 0.3])
+    view = scene.set_target(robot.fk(q))
+    k = view.ghosts[0]
+    scene.branch_dd.value = scene.branch_dd.options[k]  # as if picked in the GUI
+    assert scene.state.view.branch == k
+    np.testing.assert_allclose(drawn_pose(scene.drawing.link_frames[6]), robot.fk(q), atol=1e-6)
+    F = robot.frames(view.solutions[k])
+    np.testing.assert_allclose(scene.drawing.link_frames[3].position, F[3, :3, 3], atol=1e-6)
+
+
+def test_links_are_tinted_as_a_singularity_nears(scene) -> None:
+    view = scene.set_joints(np.array([0.3, -1.2, 1.4, -0.5, 0.02, 0.2]))  # wrist singular
+    assert view.levels.wrist is Level.DANGER
+    for i, parts in enumerate(scene.drawing.parts):
+        for handle, base in parts:
+            expected = tint(base, Level.DANGER) if i in (4, 5, 6) else base
+            assert tuple(handle.color) == expected
+    assert scene.factor_bar["wrist"].color == "red"
+    assert scene.factor_bar["shoulder"].color == "green"
+    scene.set_joints(np.array([0.3, -1.2, 1.4, -0.5, 1.1, 0.2]))
+    for parts in scene.drawing.parts:
+        for handle, base in parts:
+            assert tuple(handle.color) == base
+
+
+def test_ghost_checkbox_hides_the_ghosts(scene, robot) -> None:
+    scene.set_target(robot.fk(np.array([0.4, -1.1, 1.3, -1.6, 1.2, 0.3])))
+    scene.ghost_cb.value = False
+    assert np.all(np.asarray(scene.drawing.ghosts[2].batched_scales) == 0)
+    scene.ghost_cb.value = True
+    assert np.asarray(scene.drawing.ghosts[2].batched_scales).sum() >= 1
+    colors = np.asarray(scene.drawing.ghosts[2].batched_colors)
+    assert np.all(colors == GHOST_COLOR)
