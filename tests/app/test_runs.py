@@ -308,3 +308,24 @@ def test_store_is_sqlite_in_wal_mode(runs_client) -> None:
         assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
         statuses = {row[0] for row in db.execute("SELECT status FROM runs")}
     assert "completed" in statuses
+
+
+def test_a_client_joining_mid_run_gets_the_missed_events_then_the_live_rest(runs_client) -> None:
+    c = runs_client
+    run_id = c.post(
+        "/api/runs", json={"controller": "ilc_gravity", "duration": 300.0, "output_rate": 10.0}
+    ).json()["id"]
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        view = c.get(f"/api/runs/{run_id}").json()
+        if view["n_samples"] > 0:
+            break
+        time.sleep(0.01)
+    assert view["status"] == "running", "the run must still be live when the client joins"
+    joined = read_sse(c, f"/api/runs/{run_id}/events")
+    assert [e["id"] for e in joined] == list(range(1, len(joined) + 1))
+    assert joined[0]["data"]["status"] == "queued" and joined[-1]["event"] == "done"
+    streamed = concat_samples(joined)
+    stored = c.get(f"/api/runs/{run_id}/data").json()
+    np.testing.assert_array_equal(streamed["q"], as_float(stored["q"]))
+    assert len(streamed["t"]) == 3001
