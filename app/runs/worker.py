@@ -58,21 +58,28 @@ def worker_main(index: int, conn: Any, cancel: Any, parent_pid: int, chunk_durat
     """Entry point of a worker process (see the module docstring)."""
     # Ctrl-C in a terminal signals the whole process group: the parent stops the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from .spec import build_simulation, result_payload
-
     current: dict[str, Any] = {}
     stop = threading.Event()
     watcher = threading.Thread(target=_watch, args=(cancel, current, parent_pid, stop), daemon=True)
     watcher.start()
     _warm_up()
-    conn.send(("ready", index))
+    try:
+        conn.send(("ready", index))
+        _serve(index, conn, cancel, current, chunk_duration)
+    except (EOFError, OSError):  # the parent is gone: nothing to report to
+        pass
+    stop.set()
+
+
+def _serve(
+    index: int, conn: Any, cancel: Any, current: dict[str, Any], chunk_duration: float
+) -> None:
+    from .spec import build_simulation, result_payload
+
     while True:
-        try:
-            msg = conn.recv()
-        except (EOFError, OSError):  # the parent is gone
-            break
+        msg = conn.recv()
         if msg[0] != "run":
-            break
+            return
         _, seq, run_id, spec = msg
         try:
             sim = build_simulation(spec)
@@ -95,9 +102,10 @@ def worker_main(index: int, conn: Any, cancel: Any, parent_pid: int, chunk_durat
             run = sim.result()
             result, arrays = result_payload(run)
             conn.send(("done", index, run_id, result, arrays))
+        except OSError:
+            raise
         except Exception as exc:
             log.debug("run %s failed:\n%s", run_id, traceback.format_exc())
             conn.send(("failed", index, run_id, f"{type(exc).__name__}: {exc}"))
         finally:
             current.clear()
-    stop.set()
