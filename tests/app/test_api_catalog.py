@@ -92,3 +92,21 @@ def test_ilc_run_reports_its_convergence_bound(client) -> None:
     assert bound
     # two ILC updates in 5 s (every 2.5 s), reported as the run's events
     assert [e["kind"] for e in status["events"]].count("ilc_update") >= 1
+
+
+def test_every_example_in_the_openapi_document_is_accepted(client) -> None:
+    spec = client.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+    checked = 0
+    for path, item in spec["paths"].items():
+        op = item.get("post")
+        if not op or "requestBody" not in op:
+            continue
+        ref = op["requestBody"]["content"]["application/json"]["schema"]["$ref"]
+        for example in schemas[ref.rsplit("/", 1)[1]].get("examples", []):
+            r = client.post(path, json=example)
+            assert r.status_code in (200, 202), (path, example, r.text)
+            if r.status_code == 202:
+                wait_done(client, r.json()["id"])
+            checked += 1
+    assert checked >= 12
