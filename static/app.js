@@ -13,6 +13,7 @@ const FAMILIES = [
 ];
 const LIVE = new Set(["queued", "running"]);
 const shortId = (id) => String(id).slice(0, 8);
+const DASHBOARD_OUTPUT_RATE = 100; // [Hz] output grid of runs launched here
 const NARROW = () => window.matchMedia("(max-width: 760px)").matches;
 
 const state = {
@@ -199,19 +200,22 @@ function renderPresets() {
   const list = [...state.scenarios].sort((a, b) => sectionKey(a.section || a.id).localeCompare(sectionKey(b.section || b.id)));
   for (const s of list) {
     const title = s.title || s.controller || s.id;
+    const sec = s.section || s.id;
     const run = el("button", {
-      type: "button", class: "btn small primary", "data-scenario": s.id,
-      "aria-label": `Run experiment ${s.section || s.id}: ${title}`, text: "Run",
-    });
-    run.addEventListener("click", () => launch({ scenario: s.id }, `${s.section || s.id} ${title}`));
+      type: "button", class: "preset-run", "data-scenario": s.id,
+      title: s.report_says ? `The report: “${s.report_says}”` : undefined,
+      "aria-label": `Run experiment ${sec}: ${title}`,
+    },
+    el("span", { class: "p-play", "aria-hidden": "true", text: "▶" }),
+    el("span", { class: "p-main" },
+      el("span", { class: "p-title", text: title }),
+      el("span", { class: "p-sec", text: `§ ${sec}${s.duration ? ` · ${fmtNum(s.duration)} s` : ""}` })));
+    run.addEventListener("click", () => launch({ scenario: s.id, output_rate: DASHBOARD_OUTPUT_RATE }, `${sec} ${title}`));
     const load = el("button", {
-      type: "button", class: "btn small", "aria-label": `Load experiment ${s.section || s.id} into the form`, text: "Edit",
+      type: "button", class: "btn small ghost", "aria-label": `Load experiment ${sec} into the form`, text: "Edit",
     });
     load.addEventListener("click", () => loadScenario(s));
-    root.append(el("div", { class: "preset" },
-      el("span", { class: "p-title", text: title }),
-      el("span", { class: "p-sec", text: `§ ${s.section || s.id}${s.duration ? ` · ${fmtNum(s.duration)} s` : ""}` }),
-      el("span", { class: "p-actions" }, load, run)));
+    root.append(el("div", { class: "preset" }, run, load));
   }
   if (!list.length) root.append(el("p", { class: "muted", text: "The API lists no experiments." }));
 }
@@ -270,8 +274,18 @@ function flattenObject(prefix, schema, out) {
 
 const GROUP_LABELS = { plant: "Plant", model: "Controller model" };
 
+const LEAF_LABELS = {
+  "payload.mass": "Payload mass",
+  "payload.com": "Payload centre of mass",
+  "scale.mass": "Mass factor",
+  "scale.com": "COM factor",
+  "scale.inertia": "Inertia factor",
+};
+
 function prettyPath(path) {
   const parts = path.split(".");
+  const leaf = LEAF_LABELS[parts.slice(1).join(".")];
+  if (leaf) return `${GROUP_LABELS[parts[0]] || parts[0]}: ${leaf}`;
   const group = GROUP_LABELS[parts[0]] || parts[0];
   const rest = parts.slice(1).join(" ").replace(/_/g, " ");
   return `${group}: ${rest}`;
@@ -309,9 +323,14 @@ function buildSimAndPlant() {
       const d = name === "duration"
         ? (c?.default_duration ?? c?.duration ?? sc?.duration)
         : (c?.default_output_rate ?? c?.output_rate ?? sc?.output_rate);
-      s.default = null;
-      s.nullable = true;
-      opts.placeholder = typeof d === "number" ? `default ${fmtNum(d)}` : "server default";
+      if (name === "output_rate") {
+        // 100 samples per second draw smoothly; the simulation itself is error-controlled.
+        s.default = DASHBOARD_OUTPUT_RATE;
+      } else {
+        s.default = null;
+        s.nullable = true;
+        opts.placeholder = typeof d === "number" ? `default ${fmtNum(d)}` : "server default";
+      }
     }
     if (!s.description) s.description = defaultSimSchema()[name].description;
     const f = makeField(name, s, null, opts);
@@ -553,7 +572,7 @@ function redrawLivePlot() {
   const div = $("#live-plot");
   const height = run.kind === "joints" ? (NARROW() ? 900 : 560) : (run.kind === "task" ? 520 : 400);
   div.style.height = `${height}px`;
-  window.Plotly.react(div, tracesFor(run.kind, run.data), layoutFor(run.kind, NARROW(), run.duration, height), PLOT_CONFIG);
+  window.Plotly.react(div, tracesFor(run.kind, run.data), layoutFor(run.kind, NARROW(), run.duration, height, run.id), PLOT_CONFIG);
   run.drawn = run.data.t.length;
   run.drawnKind = run.kind;
   updatePointCount();
@@ -822,13 +841,13 @@ function renderMetrics(root, info) {
   const m = info?.metrics;
   if (m && typeof m === "object" && Object.keys(m).length) {
     root.append(el("h3", { text: "Metrics" }));
-    const keys = Object.keys(m).sort((a, b) => {
+    const keys = Object.keys(m).filter((k) => m[k] !== null && m[k] !== undefined).sort((a, b) => {
       const ia = METRIC_ORDER.indexOf(a);
       const ib = METRIC_ORDER.indexOf(b);
       return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib);
     });
     const vecKeys = keys.filter((k) => Array.isArray(m[k]) && m[k].length === 6);
-    const scalarKeys = keys.filter((k) => !Array.isArray(m[k]) && (typeof m[k] !== "object" || m[k] === null));
+    const scalarKeys = keys.filter((k) => !Array.isArray(m[k]) && m[k] !== null && typeof m[k] !== "object");
     const otherKeys = keys.filter((k) => !vecKeys.includes(k) && !scalarKeys.includes(k));
     if (vecKeys.length) {
       const head = el("tr", {}, el("th", { scope: "col", text: "Per joint" }),
@@ -998,8 +1017,9 @@ function fmtDate(v) {
 function finalErrorSummary(info) {
   const m = info?.metrics;
   if (!m) return null;
-  const v = m.final_error ?? m.steady_state_error ?? m.final_task_error;
-  if (Array.isArray(v)) return Math.hypot(...v.filter(Number.isFinite));
+  if (typeof m.max_final_error === "number") return m.max_final_error;
+  const v = m.final_error ?? m.task_final_error;
+  if (Array.isArray(v)) return Math.max(...v.filter(Number.isFinite).map(Math.abs));
   return typeof v === "number" ? v : null;
 }
 
@@ -1140,16 +1160,11 @@ async function overlay() {
 
 function renderComparison(root, rows) {
   root.textContent = "";
-  const keys = [];
-  for (const [, info] of rows) for (const k of Object.keys(info.metrics || {})) if (!keys.includes(k)) keys.push(k);
-  keys.sort((a, b) => {
-    const ia = METRIC_ORDER.indexOf(a);
-    const ib = METRIC_ORDER.indexOf(b);
-    return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib);
-  });
+  const wanted = ["final_error", "settling_time", "overshoot", "rms_error", "peak_torque", "task_final_error", "task_rms_error"];
+  const keys = wanted.filter((k) => rows.some(([, info]) => info.metrics && info.metrics[k] !== null && info.metrics[k] !== undefined));
   if (!keys.length) return;
-  const summary = (v) => (Array.isArray(v) ? (v.every(Number.isFinite) ? `max ${fmtNum(Math.max(...v.map(Math.abs)))}` : "not reached") : fmtMetric(v));
-  root.append(el("h3", { text: "Comparison" }));
+  const summary = (v) => (Array.isArray(v) ? (v.every(Number.isFinite) ? fmtNum(Math.max(...v.map(Math.abs))) : "not reached") : fmtMetric(v));
+  root.append(el("h3", { text: "Comparison (largest over the joints)" }));
   const head = el("tr", {}, el("th", { scope: "col", text: "Run" }), ...keys.map((k) => {
     const [label, u] = metricLabel(k);
     return el("th", { scope: "col", class: "num", text: `${label}${u ? ` [${u}]` : ""}` });
@@ -1461,6 +1476,7 @@ async function loadCatalog() {
   }
   renderCatalog();
   renderPresets();
+  if (NARROW()) $("#presets-details").open = false; // keep the form near the top on phones
   if (state.controllers.length && !state.controller) selectController(state.controllers.find((c) => familyOf(c) === "regulation")?.id || state.controllers[0].id);
 }
 

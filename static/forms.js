@@ -119,7 +119,8 @@ export function makeField(name, rawSchema, root, opts = {}) {
   const itemSchema = s.type === "array" ? plainSchema(s.items || { type: "number" }, root) : null;
   const n = s.type === "array" ? s.maxItems || s.minItems || (Array.isArray(s.default) ? s.default.length : 6) : 0;
   const rng = rangeText(itemSchema || s);
-  const hintText = [desc.replace(UNIT_RE, "").trim().replace(/[.,;:]$/, ""), rng ? `range ${rng}` : ""]
+  const cleanDesc = desc.replace(UNIT_RE, "").replace(/\s+([;,.:])/g, "$1").trim().replace(/[.,;:]$/, "");
+  const hintText = [cleanDesc, rng ? `range ${rng}` : ""]
     .filter(Boolean)
     .join(" · ");
   const hint = hintText ? el("div", { class: "hint", id: hintId, text: hintText }) : null;

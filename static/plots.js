@@ -124,9 +124,10 @@ function axis(title, extra = {}) {
   };
 }
 
-export function layoutFor(kind, narrow, duration, height) {
+export function layoutFor(kind, narrow, duration, height, revision = "") {
   const L = baseLayout();
   if (height) L.height = height;
+  L.uirevision = `${revision}:${kind}:${narrow}`; // zoom survives live updates, not a change of plot
   const xr = duration ? { range: [0, duration] } : {};
   if (kind === "joints") {
     const rows = narrow ? 6 : 3;

@@ -17,7 +17,7 @@ import time
 import httpx
 import pytest
 
-from .conftest import screenshot
+from .conftest import screenshot as save_screenshot
 
 pytestmark = pytest.mark.e2e
 
@@ -27,6 +27,12 @@ pytestmark = pytest.mark.e2e
 LIVE_RUN = {"controller": "ilc_gravity", "duration": 20.0, "output_rate": 20.0}
 LIVE_PARAMS = {"kp": "400", "gamma": "0.01", "period": "0.05"}
 SHORT = {"duration": 2.0, "output_rate": 50.0}
+
+
+def screenshot(page, name: str) -> None:
+    """A full-page screenshot from the top (focus may have scrolled the page)."""
+    page.evaluate("window.scrollTo(0, 0)")
+    save_screenshot(page, name)
 
 
 def open_dashboard(page, server, view: str = "control") -> None:
