@@ -22,13 +22,15 @@ vague, the choice we made (``notes``):
 
 from __future__ import annotations
 
+import inspect
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from . import controllers
-from .errors import InvalidParameterError, UnknownNameError
+from .errors import InvalidParameterError, UnknownNameError, UR5Error
 from .params import UR5Params
 from .robot import UR5
 from .simulation import Run, Simulation
@@ -104,19 +106,34 @@ def apply_params_spec(base: UR5Params, spec: dict[str, Any]) -> UR5Params:
     :meth:`UR5Params.scaled`), ``"payload"`` ``{mass, com}`` (:meth:`UR5Params.with_payload`),
     ``"armature"`` (scalar or (6,) [kg m^2]).
     """
+    if not isinstance(spec, Mapping):
+        raise InvalidParameterError(
+            f"a model/plant spec is a mapping of 'scaled', 'payload', 'armature', got {spec!r}"
+        )
     unknown = sorted(set(spec) - {"scaled", "payload", "armature"})
     if unknown:
         raise InvalidParameterError(
             f"unknown model/plant option(s) {unknown}. Available: ['armature', 'payload', 'scaled']"
         )
     p = base
-    if "scaled" in spec:
-        p = p.scaled(**spec["scaled"])
-    if "payload" in spec:
-        pl = dict(spec["payload"])
-        p = p.with_payload(pl.pop("mass"), **pl)
-    if "armature" in spec:
-        p = p.replace(armature=np.broadcast_to(np.asarray(spec["armature"], float), (6,)))
+    for key in ("scaled", "payload"):
+        if key in spec and not isinstance(spec[key], Mapping):
+            raise InvalidParameterError(f"{key!r} must be a mapping, got {spec[key]!r}")
+    if "payload" in spec and "mass" not in spec["payload"]:
+        raise InvalidParameterError("'payload' needs a 'mass' [kg] (and optionally 'com')")
+    try:
+        if "scaled" in spec:
+            p = p.scaled(**spec["scaled"])
+        if "payload" in spec:
+            pl = dict(spec["payload"])
+            p = p.with_payload(pl.pop("mass"), **pl)
+        if "armature" in spec:
+            arm = np.asarray(spec["armature"], dtype=np.float64)
+            p = p.replace(armature=np.broadcast_to(arm, (6,)).copy())
+    except UR5Error:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameterError(f"bad model/plant spec {dict(spec)!r}: {exc}") from None
     return p
 
 
@@ -346,6 +363,13 @@ def get(scenario_id: str) -> Scenario:
         ) from None
 
 
+_OVERRIDES = frozenset(
+    {"params", "model", "robot"}
+    | set(inspect.signature(Simulation.__init__).parameters)
+    - {"self", "robot", "controller", "label"}
+)
+
+
 def build(scenario_id: str, **overrides: Any) -> Simulation:
     """The :class:`Simulation` of a scenario.
 
@@ -355,7 +379,14 @@ def build(scenario_id: str, **overrides: Any) -> Simulation:
     scenario's controller model) and ``robot`` (a UR5).
     """
     sc = get(scenario_id)
+    unknown = sorted(set(overrides) - _OVERRIDES)
+    if unknown:
+        raise InvalidParameterError(
+            f"unknown scenario override(s) {unknown}. Available: {sorted(_OVERRIDES)}"
+        )
     robot = overrides.pop("robot", None) or UR5()
+    if not isinstance(robot, UR5):
+        raise InvalidParameterError(f"robot must be a ur5core.UR5, got {type(robot).__name__}")
     params = dict(sc.params)
     extra = overrides.pop("params", None) or {}
     if not isinstance(extra, dict):

@@ -102,6 +102,8 @@ MAX_CONTROL_RATE = 100000.0
 #: run) with 1.5 to 3 times fewer steps.
 _ATOL_VEL = 100.0
 _SOLVERS: dict[str, Any] = {"LSODA": LSODA, "BDF": BDF, "Radau": Radau}
+#: The keyword options of :func:`simulate` beyond its named arguments.
+_OPTIONS = frozenset({"max_speed", "max_torque", "max_steps", "method", "label"})
 
 
 class RunStatus(StrEnum):
@@ -268,6 +270,10 @@ class Simulation:
             if control_rate is None
             else _positive(control_rate, "control_rate", MAX_CONTROL_RATE)
         )
+        if not isinstance(torque_limits, bool | np.bool_):
+            raise InvalidParameterError(
+                f"torque_limits must be a boolean, got {type(torque_limits).__name__}"
+            )
         self.torque_limits = bool(torque_limits)
         self.rtol = _positive(rtol, "rtol", 1.0)
         self.atol = _positive(atol, "atol", 1.0)
@@ -279,7 +285,7 @@ class Simulation:
             per_s = 5000.0 + (20.0 * self.control_rate if self.control_rate else 0.0)
             max_steps = int(50_000 + per_s * self.duration)
         self.max_steps = int(_positive(max_steps, "max_steps", 1e10))
-        if method != "auto" and method not in _SOLVERS:
+        if not isinstance(method, str) or (method != "auto" and method not in _SOLVERS):
             raise InvalidParameterError(
                 f"method must be 'auto' or one of {list(_SOLVERS)}, got {method!r}"
             )
@@ -291,6 +297,17 @@ class Simulation:
         self.method = method
         self.q0 = _vec(q0, "q0", controller.default_q0())
         self.dq0 = _vec(dq0, "dq0", np.zeros(6))
+        lo, hi = np.asarray(self.plant.q_min), np.asarray(self.plant.q_max)
+        if np.any(self.q0 < lo) or np.any(self.q0 > hi):
+            raise InvalidParameterError(
+                f"q0 must lie within the plant's joint limits [{lo.min():g}, {hi.max():g}] "
+                f"rad, got {self.q0.tolist()}"
+            )
+        if np.max(np.abs(self.dq0)) > self.max_speed:
+            raise InvalidParameterError(
+                f"|dq0| must not exceed max_speed = {self.max_speed:g} rad/s, got "
+                f"{self.dq0.tolist()}"
+            )
         n = int(math.floor(self.duration * self.output_rate + 1e-9)) + 1
         if n > MAX_SAMPLES:
             raise InvalidParameterError(
@@ -299,6 +316,8 @@ class Simulation:
         self._grid = np.arange(n) / self.output_rate
         controller.reset(self.q0, self.dq0, reference)
         self._target = controller.target
+        if label is not None and not isinstance(label, dict):
+            raise InvalidParameterError(f"label must be a dict, got {type(label).__name__}")
         self._label = label or {}
         self._cancel = threading.Event()
         self._lock = threading.Lock()
@@ -645,12 +664,13 @@ class Simulation:
             "atol": self.atol,
         }
         config.update(self._label)
-        metrics = compute_metrics(
-            arrays,
-            family=ctrl.info.family,
-            q0=self.q0,
-            tau_max=np.array(self.plant.tau_max),
-        )
+        with np.errstate(all="ignore"):  # a diverged run may hold huge values
+            metrics = compute_metrics(
+                arrays,
+                family=ctrl.info.family,
+                q0=self.q0,
+                tau_max=np.array(self.plant.tau_max),
+            )
         extras = {k: arrays[k] for k in EXTRA_KEYS}
         return Run(
             status=self._status,
@@ -711,6 +731,11 @@ def simulate(
         **options: ``max_speed`` [rad/s], ``max_torque`` [N m], ``max_steps``, ``method``
             (``"auto"``, ``"LSODA"``, ``"BDF"``, ``"Radau"``).
     """
+    unknown = sorted(set(options) - _OPTIONS)
+    if unknown:
+        raise InvalidParameterError(
+            f"unknown simulate option(s) {unknown}. Available: {sorted(_OPTIONS)}"
+        )
     sim = Simulation(
         robot,
         controller,

@@ -256,3 +256,103 @@ def test_cartesian_hot_path_kinematics(robot: ur5core.UR5, rng: np.random.Genera
     p, R, J = c._pose_jacobian(q)
     np.testing.assert_allclose(p, kinematics.fk(robot.params, q)[:3, 3], atol=1e-12)
     np.testing.assert_allclose(J, kinematics.jacobian(robot.params, q), atol=1e-12)
+
+
+# -- every law against DESIGN.md's formula, built from independent pieces ----------------------
+
+# A controller model that differs from the nominal plant in M, C and g (the hats must be used).
+HAT = UR5Params().scaled(mass=1.2, inertia=0.8).with_payload(1.0, [0.0, 0.01, 0.04])
+
+
+def _expected_torque(cid: str, c: C.Controller, t: float, q, dq, z, q0) -> np.ndarray:
+    """DESIGN.md's control law from M, C, g of the hat model (separate algorithms), the numpy
+    kinematics and the trajectory module; never through the controller's own code path."""
+    hat = ur5core.UR5(HAT)
+    p = C.describe(cid).defaults()
+    p.update(c.params.to_dict())
+    kp, kd = p["kp"], p["kd"]
+    if C.describe(cid).family == "regulation":
+        qd = np.array(p["qd"])
+        e = qd - q
+        base = kp * e - kd * dq
+        if cid == "pd":
+            return base
+        if cid == "pd_gravity":
+            return base + hat.gravity(q)
+        if cid == "pd_gravity_inexact":
+            return base + p["gravity_scale"] * hat.gravity(q)
+        if cid == "pd_gravity_desired":
+            return base + hat.gravity(qd)
+        if cid == "pid":
+            return base + p["ki"] * z
+        if cid == "ilc_gravity":  # before any update: u_hat_0 = 0
+            return p["gamma"] * kp * e - kd * dq
+    if C.describe(cid).family == "tracking":
+        traj = ur5core.trajectory.JointInterpolation(q0, np.array(p["qf"]), 5.0, "quintic")
+        qd, dqd, ddqd = (np.asarray(x) for x in traj.evaluate(t))
+        e, de = qd - q, dqd - dq
+        u_d = hat.mass_matrix(qd) @ ddqd + hat.coriolis(qd, dqd) @ dqd + hat.gravity(qd)
+        n = hat.coriolis(q, dq) @ dq + hat.gravity(q)
+        if cid == "ffw_pd":
+            return u_d + kp * e + kd * de
+        if cid == "ffw_variable_pd":
+            return u_d + hat.mass_matrix(qd) @ (kp * e + kd * de)
+        if cid == "fbl_pd":
+            return hat.mass_matrix(q) @ (ddqd + kp * e + kd * de) + n
+        if cid == "fbl_pid":
+            return hat.mass_matrix(q) @ (ddqd + kp * e + kd * de + p["ki"] * z) + n
+    p_d = np.array(p["p_d"])
+    pos = kinematics.fk(HAT, q)[:3, 3]
+    J = kinematics.jacobian(HAT, q)
+    Jv = J[:3]
+    if cid == "task_p_joint_d":
+        return Jv.T @ (kp * (p_d - pos)) - kd * dq + hat.gravity(q)
+    if cid == "task_pd":
+        return Jv.T @ (kp * (p_d - pos) - kd * (Jv @ dq)) + hat.gravity(q) - p["kd_joint"] * dq
+    assert cid == "io_fbl"
+    from scipy.spatial.transform import Rotation
+
+    h = 1e-6
+    Jdot = (kinematics.jacobian(HAT, q + h * dq) - kinematics.jacobian(HAT, q - h * dq)) / (2 * h)
+    R0, R = kinematics.fk(HAT, q0)[:3, :3], kinematics.fk(HAT, q)[:3, :3]
+    x_err = np.r_[p_d - pos, Rotation.from_matrix(R0 @ R.T).as_rotvec()]
+    a = kp * x_err - kd * (J @ dq)  # set-point: dx_d = ddx_d = 0
+    n = hat.coriolis(q, dq) @ dq + hat.gravity(q)
+    return hat.mass_matrix(q) @ np.linalg.solve(J, a - Jdot @ dq) + n
+
+
+@pytest.mark.parametrize("cid", IDS)
+def test_law_is_designs_formula_with_the_hat_model(cid: str, rng: np.random.Generator) -> None:
+    extra = {"kd_joint": 0.7} if cid == "task_pd" else {}
+    c = C.make(cid, model=HAT, **extra)
+    q0 = c.default_q0()
+    c.reset(q0, np.zeros(6))
+    t = 2.2
+    for _ in range(3):
+        _, q, dq, z = _state(rng, c)
+        got = c.torque(t, q, dq, z)
+        want = _expected_torque(cid, c, t, q, dq, z, q0)
+        np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-7)
+    # The hat model matters: the nominal model gives another torque (except the model-free).
+    if C.describe(cid).model_based:
+        nominal = C.make(cid, **extra)
+        nominal.reset(q0, np.zeros(6))
+        assert np.max(np.abs(nominal.torque(t, q, dq, z) - got)) > 1e-3
+
+
+def test_ilc_update_learns_the_feedforward(rng: np.random.Generator) -> None:
+    """u_hat_i = gamma Kp (qd - q_i) + u_hat_{i-1}, u_hat_0 = 0, applied from the update on."""
+    c = C.make("ilc_gravity", kp=300.0, gamma=3.0)
+    c.reset(np.zeros(6), np.zeros(6))
+    qd = np.array(C.describe("ilc_gravity").defaults()["qd"])
+    q1, q2 = qd + rng.normal(0, 0.01, 6), qd + rng.normal(0, 0.01, 6)
+    c.update(2.5, q1, np.zeros(6), np.zeros(0))
+    c.update(5.0, q2, np.zeros(6), np.zeros(0))
+    u_hat = 900.0 * (qd - q1) + 900.0 * (qd - q2)
+    q, dq = rng.normal(0, 1, 6), rng.normal(0, 1, 6)
+    np.testing.assert_allclose(
+        c.torque(6.0, q, dq, np.zeros(0)), 900.0 * (qd - q) - 20.0 * dq + u_hat, atol=1e-10
+    )
+    assert c.update_times(10.0) == (2.5, 5.0, 7.5)
+    c.reset(np.zeros(6), np.zeros(6))  # a new run forgets what the last one learnt
+    np.testing.assert_allclose(c.torque(0.0, qd, np.zeros(6), np.zeros(0)), 0.0, atol=1e-12)

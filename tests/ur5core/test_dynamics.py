@@ -100,6 +100,24 @@ def test_mass_matrix_with_armature_and_offsets(rng):
         )
 
 
+def test_armature_adds_its_reflected_inertia_torque(rng):
+    """A motor inertia I_a on each joint adds I_a ddq to the torque and nothing else."""
+    armature = np.array([0.4, 0.4, 0.4, 0.1, 0.1, 0.1])
+    geared = RigidBodyModel(P.replace(armature=armature))
+    plain = RigidBodyModel(P)
+    q, dq, ddq = random_states(rng, 20)
+    tau = geared.inverse_dynamics(q, dq, ddq)
+    np.testing.assert_allclose(
+        tau - plain.inverse_dynamics(q, dq, ddq), armature * ddq, rtol=0, atol=1e-10
+    )
+    np.testing.assert_allclose(geared.forward_dynamics(q, dq, tau), ddq, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        geared.nonlinear_effects(q, dq), plain.nonlinear_effects(q, dq), rtol=0, atol=1e-10
+    )
+    for k in range(3):
+        np.testing.assert_allclose(geared.aba_unchecked(q[k], dq[k], tau[k]), ddq[k], atol=1e-9)
+
+
 def test_mass_matrix_symmetric_positive_definite(dyn, rng):
     q, _, _ = random_states(rng, 200)
     M = dyn.mass_matrix(q)

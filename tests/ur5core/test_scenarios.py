@@ -189,3 +189,40 @@ def test_pd_gravity_dissipates_its_lyapunov_energy(runs: dict, arm: ur5core.UR5)
     assert np.all(np.diff(V) <= 1e-9 * V[0])
     dissipated = np.trapezoid(20.0 * np.sum(dq * dq, axis=1), t)
     assert V[0] - V[-1] == pytest.approx(dissipated, rel=2e-3)
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        "heavy",
+        {"scaled": 3},
+        {"scaled": {"mass": "a"}},
+        {"scaled": {"foo": 1.0}},
+        {"payload": 2.0},
+        {"payload": {}},
+        {"payload": {"mass": 1.0, "x": 2.0}},
+        {"armature": "a"},
+        {"armature": [1.0, 2.0]},
+        {"gravity": 0.0},
+    ],
+)
+def test_bad_params_spec_raises(spec) -> None:  # noqa: ANN001
+    with pytest.raises(ur5core.UR5Error):
+        scenarios.apply_params_spec(UR5Params(), spec)
+
+
+def test_params_spec_applies_in_order() -> None:
+    spec = {"scaled": {"mass": 0.9}, "payload": {"mass": 1.0}, "armature": 0.2}
+    p = scenarios.apply_params_spec(UR5Params(), spec)
+    nominal = UR5Params()
+    np.testing.assert_allclose(p.masses[:5], 0.9 * nominal.masses[:5])
+    assert p.masses[5] == pytest.approx(0.9 * nominal.masses[5] + 1.0)
+    np.testing.assert_allclose(p.armature, 0.2)
+
+
+@pytest.mark.parametrize(
+    "overrides", [{"max_sped": 1.0}, {"robot": "ur5"}, {"params": 3}, {"label": {}}]
+)
+def test_bad_scenario_overrides_raise(overrides: dict) -> None:
+    with pytest.raises(ur5core.UR5Error):
+        scenarios.build("4.1.1", **overrides)

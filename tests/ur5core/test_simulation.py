@@ -227,3 +227,91 @@ def test_metrics_of_a_known_step_response() -> None:
     assert m.effort == pytest.approx(60.0, rel=1e-9) and m.peak_torque == (1.0,) * 6
     assert m.saturated is False
     assert m.final_error[1] == pytest.approx(abs(0.5 * (1 - s[-1])))
+
+
+def test_ilc_run_against_an_independent_integration() -> None:
+    """ILC restarts and resampling against scipy's DOP853 (non-stiff with motor inertia),
+    integrated piecewise with the update u_hat_i = gamma Kp (qd - q_i) + u_hat_{i-1} by hand."""
+    from scipy.integrate import solve_ivp
+
+    plant = UR5Params(armature=[0.4, 0.4, 0.4, 0.1, 0.1, 0.1])
+    arm = ur5core.UR5(plant)
+    period = 0.5
+    run = ur5core.simulate(
+        arm, C.make("ilc_gravity", period=period), duration=1.5, output_rate=200.0
+    )
+    assert [e.t for e in run.events] == [0.5, 1.0]
+    qd = np.array(C.describe("ilc_gravity").defaults()["qd"])
+    u_hat, y, parts, taus, learnt = np.zeros(6), np.zeros(12), [], [], []
+    for k in range(3):
+        a, b = k * period, (k + 1) * period
+
+        def f(_t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+            q, dq = x[:6], x[6:]
+            return np.r_[dq, arm.forward_dynamics(q, dq, 900.0 * (qd - q) - 20.0 * dq + u)]
+
+        sol = solve_ivp(
+            f, (a, b), y, "DOP853", args=(u_hat,), rtol=1e-12, atol=1e-12, dense_output=True
+        )
+        sel = (run.t >= a - 1e-12) & ((run.t < b - 1e-12) | (k == 2))
+        Y = sol.sol(run.t[sel]).T
+        parts.append(Y[:, :6])
+        taus.append(900.0 * (qd - Y[:, :6]) - 20.0 * Y[:, 6:] + u_hat)
+        y = sol.y[:, -1]
+        u_hat = u_hat + 900.0 * (qd - y[:6])
+        learnt.append(u_hat)
+    np.testing.assert_allclose(run.q, np.vstack(parts), rtol=0, atol=1e-6)
+    # tau is right-continuous: at t = 0.5 s it already holds the learnt feedforward.
+    np.testing.assert_allclose(run.tau, np.vstack(taus), rtol=0, atol=1e-3)
+    for event, expected in zip(run.events, learnt[:2], strict=True):
+        np.testing.assert_allclose(event.data["u_hat"], expected, rtol=0, atol=1e-3)
+
+
+@pytest.mark.parametrize("cid", ["ffw_pd", "ffw_variable_pd", "fbl_pd", "fbl_pid"])
+def test_tracking_with_an_exact_model_is_exact(robot: ur5core.UR5, cid: str) -> None:
+    """q(0) = qd(0) and M_hat = M, n_hat = n: every tracking law gives q(t) = qd(t)."""
+    run = ur5core.simulate(robot, C.make(cid, move_duration=1.0), duration=1.5, output_rate=100.0)
+    assert run.status == "completed"
+    assert np.max(np.abs(run.qd[-1] - run.qd[0])) > 0.5  # it really moves
+    assert np.max(np.abs(run.e)) < 1e-6
+
+
+BAD_SIM_ARGS = [
+    {"method": ["BDF"]},
+    {"torque_limits": np.zeros((4, 4))},
+    {"torque_limits": "yes"},
+    {"max_sped": 10.0},
+    {"q0": [7.0, 0, 0, 0, 0, 0]},
+    {"q0": [1e300] * 6},
+    {"dq0": [1e3] * 6},
+    {"label": "x"},
+]
+
+
+@pytest.mark.parametrize("kwargs", BAD_SIM_ARGS)
+def test_more_bad_arguments_raise(robot: ur5core.UR5, kwargs: dict) -> None:
+    with pytest.raises(ur5core.UR5Error):
+        ur5core.simulate(robot, C.make("pd"), duration=0.01, **kwargs)
+
+
+class _BadTrajectory:
+    def evaluate(self, t):  # noqa: ANN001, ANN202
+        return np.zeros(3), np.zeros(3), np.zeros(3)
+
+
+@pytest.mark.parametrize(
+    ("cid", "reference"),
+    [
+        ("pd", [1e300] * 6),
+        ("pd", [0.0, 0.0, 0.0, 0.0, 0.0, 10.0]),
+        ("ffw_pd", [0.0, 0.0, 0.0, 0.0, 0.0, 10.0]),
+        ("ffw_pd", _BadTrajectory()),
+        ("io_fbl", [1e300] * 3),
+        ("io_fbl", np.diag([2.0, 2.0, 2.0, 1.0])),  # not a rotation
+        ("io_fbl", C.CartesianTarget(np.array([0.1, 0.2]))),
+        ("io_fbl", C.CartesianTarget(np.array([0.1, 0.2, 0.3]), np.zeros((2, 2)))),
+    ],
+)
+def test_bad_references_raise(robot: ur5core.UR5, cid: str, reference) -> None:  # noqa: ANN001
+    with pytest.raises(ur5core.UR5Error):
+        ur5core.simulate(robot, C.make(cid), duration=0.01, reference=reference)

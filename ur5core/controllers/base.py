@@ -509,9 +509,17 @@ class Controller(ABC):
         return self.dyn.nonlinear_effects(q, dq)
 
 
-def joint_vector(value: Any, name: str) -> F64:
-    """A (6,) finite joint vector from user input, else :class:`ShapeError`."""
+def joint_vector(value: Any, name: str, bound: float | None = None) -> F64:
+    """A (6,) finite joint vector from user input, else :class:`ShapeError`.
+
+    With ``bound``, every entry must lie in ``[-bound, bound]`` (:class:`InvalidParameterError`
+    otherwise), the same range as the corresponding controller parameter.
+    """
     a = as_array(value, name, (6,))
     if a.shape != (6,):
         raise ShapeError(f"{name} must have shape (6,), got {a.shape}")
+    if bound is not None and np.any(np.abs(a) > bound):
+        raise InvalidParameterError(
+            f"{name} must lie in [{-bound:g}, {bound:g}] on every joint, got {a.tolist()}"
+        )
     return a.copy()

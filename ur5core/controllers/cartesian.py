@@ -27,7 +27,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .. import kinematics
-from ..errors import NonFiniteError, ShapeError
+from ..errors import InvalidParameterError, NonFiniteError, ShapeError
 from .base import (
     PD_REPORT,
     CartesianTarget,
@@ -108,6 +108,33 @@ def _info(  # noqa: PLR0917
     )
 
 
+_P_BOUND = 2.0  # [m], the range of the parameter p_d
+
+
+def _check_target(p_d: Any, R_d: Any) -> tuple[F64, F64 | None]:
+    """A finite (3,) ``p_d`` within the parameter's range and a rotation ``R_d`` (or None)."""
+    try:
+        p = np.array(p_d, dtype=np.float64)
+        R = None if R_d is None else np.array(R_d, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShapeError("a Cartesian target is p_d (3,) [m] and R_d (3, 3) or None") from None
+    if p.shape != (3,) or (R is not None and R.shape != (3, 3)):
+        raise ShapeError(
+            f"a Cartesian target is p_d (3,) and R_d (3, 3) or None, got {p.shape} and "
+            f"{None if R is None else R.shape}"
+        )
+    if not np.all(np.isfinite(p)) or (R is not None and not np.all(np.isfinite(R))):
+        raise NonFiniteError("the Cartesian reference must be finite")
+    if np.any(np.abs(p) > _P_BOUND):
+        raise InvalidParameterError(
+            f"the Cartesian reference p_d must lie in [-{_P_BOUND:g}, {_P_BOUND:g}] m, got "
+            f"{p.tolist()}"
+        )
+    if R is not None and (np.max(np.abs(R.T @ R - np.eye(3))) > 1e-6 or np.linalg.det(R) < 0.0):
+        raise InvalidParameterError("the reference orientation must be a rotation matrix")
+    return p, R
+
+
 class _Cartesian(Controller):
     """Shared target handling and the flange kinematics of the controller model."""
 
@@ -126,7 +153,7 @@ class _Cartesian(Controller):
         if reference is None:
             p_d = np.array(self.params.p_d)
         elif isinstance(reference, CartesianTarget):
-            p_d, R_d = np.array(reference.p_d, dtype=float), reference.R_d
+            p_d, R_d = reference.p_d, reference.R_d
         else:
             try:
                 a = np.array(reference, dtype=np.float64)
@@ -144,6 +171,7 @@ class _Cartesian(Controller):
                 raise ShapeError(
                     f"a Cartesian reference is p_d (3,) or T_d (4, 4), got shape {a.shape}"
                 )
+        p_d, R_d = _check_target(p_d, R_d)
         if R_d is None:
             R_d = kinematics.fk(self.model, q0)[:3, :3]
         self._p_d = p_d

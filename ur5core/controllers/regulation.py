@@ -124,7 +124,7 @@ class _Regulation(Controller):
         if reference is None:
             qd = np.array(self.params.qd)
         else:
-            qd = joint_vector(reference, "reference (qd)")
+            qd = joint_vector(reference, "reference (qd)", _TWO_PI)
         self._qd = qd
         return JointTarget(qd=qd)
 

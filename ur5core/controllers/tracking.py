@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..errors import InvalidParameterError, NonFiniteError, ShapeError, UR5Error
 from ..trajectory import JointInterpolation
 from .base import (
     QD_REPORT,
@@ -104,6 +105,26 @@ def _info(  # noqa: PLR0917
     )
 
 
+def _check_trajectory(traj: Any) -> None:
+    """A reference's ``evaluate(t)`` must give three finite (6,) vectors (checked at t = 0)."""
+    try:
+        out = traj.evaluate(0.0)
+        arrays = [np.asarray(x, dtype=np.float64) for x in out]
+    except UR5Error:
+        raise
+    except Exception as exc:  # a user object: any failure is a bad reference
+        raise InvalidParameterError(
+            f"reference.evaluate(t) must return (qd, dqd, ddqd), each (6,): {exc}"
+        ) from None
+    if len(arrays) != 3 or any(a.shape != (6,) for a in arrays):
+        raise ShapeError(
+            "reference.evaluate(t) must return (qd, dqd, ddqd), each of shape (6,), got "
+            f"{[a.shape for a in arrays]}"
+        )
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise NonFiniteError("reference.evaluate(0) returned NaN or inf")
+
+
 class _Tracking(Controller):
     """Shared reference handling: a :class:`JointTarget` over a trajectory."""
 
@@ -115,8 +136,9 @@ class _Tracking(Controller):
             traj: Any = JointInterpolation(q0, np.array(p.qf), p.move_duration, "quintic")
         elif hasattr(reference, "evaluate"):
             traj = reference
+            _check_trajectory(traj)
         else:
-            qf = joint_vector(reference, "reference (qf)")
+            qf = joint_vector(reference, "reference (qf)", _TWO_PI)
             traj = JointInterpolation(q0, qf, p.move_duration, "quintic")
         self._ref = JointTarget(trajectory=traj)
         return self._ref
