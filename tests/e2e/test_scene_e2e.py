@@ -17,7 +17,9 @@ from .conftest import screenshot
 
 pytestmark = pytest.mark.e2e
 
-VIEWPORT_RIGHT = 1000  # the GUI panel floats to the right of this x [px]
+# A smaller window than the fixture's: software WebGL cost grows with the pixel count.
+WINDOW = {"width": 1100, "height": 720}
+VIEWPORT_RIGHT = 720  # the GUI panel floats to the right of this x [px]
 
 
 def scene_state(live_server) -> dict:
@@ -29,7 +31,7 @@ def scene_state(live_server) -> dict:
 def robot_blue_pixels(png: bytes) -> np.ndarray:
     """Mask of the UR5's blue joint caps in the 3D viewport (not the GUI, not the notices)."""
     img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
-    view = img[160:, :VIEWPORT_RIGHT]
+    view = img[40:, :VIEWPORT_RIGHT]
     r, g, b = view[..., 0], view[..., 1], view[..., 2]
     return (b > r + 50) & (b > g + 15) & (b > 120)
 
@@ -72,6 +74,7 @@ def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page, browser) 
     # Server side: the target shown is the FK of the shown configuration.
     np.testing.assert_allclose(np.array(state["view"]["target"]), robot.fk(q0), atol=1e-9)
 
+    page.set_viewport_size(WINDOW)
     page.goto(live_server.scene_url)
     page.wait_for_selector("canvas", timeout=30_000)
     assert wait_for(lambda: scene_state(live_server)["clients"] >= 1)
@@ -118,7 +121,7 @@ def test_scene_draws_the_robot_and_sliders_drive_it(live_server, page, browser) 
     # drives the same robot. (The first tab is closed first: two software-WebGL tabs on a
     # small machine are slow; the DOM is checked instead of pixels for the same reason.)
     page.close()
-    other = browser.new_context(viewport={"width": 1400, "height": 900}).new_page()
+    other = browser.new_context(viewport=WINDOW).new_page()
     try:
         other.goto(live_server.scene_url)
         other.wait_for_selector("canvas", timeout=30_000)
