@@ -524,6 +524,12 @@ class SceneServer:
         q, q_des, target = clip.sample(self.play_time)
         frames = self.robot.frames(q)
         self.drawing.pose_solid(frames)
+        was, self._syncing = self._syncing, True
+        try:  # the sliders show the replayed robot; touching one takes over from there
+            for slider, v in zip(self.sliders, np.degrees(q), strict=True):
+                slider.value = round(float(v), 1)
+        finally:
+            self._syncing = was
         sing = self.robot.singularity(q)
         levels = self.state.levels(sing)  # type: ignore[union-attr]
         self.drawing.tint_links(levels.frame_levels())

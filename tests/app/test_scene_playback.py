@@ -116,6 +116,14 @@ def test_scene_replays_a_run_started_over_rest(app_client, robot) -> None:
         shown = np.asarray(link6.position)
     i = int(np.argmin(np.abs(data["t"] - 0.5)))
     np.testing.assert_allclose(shown, robot.fk(data["q"][i])[:3, 3], atol=5e-3)
+    # The joint sliders follow the replayed robot (degrees) ...
+    sliders = np.radians([sl.value for sl in scene.sliders])
+    np.testing.assert_allclose(sliders, data["q"][i], atol=0.02)
+    # ... and the desired pose (pd_gravity's set-point) is the one ghost, drawn in green.
+    qd = data["qd"][i]
+    ghost_flange = np.asarray(scene.drawing.ghosts[6].batched_positions)[0]
+    np.testing.assert_allclose(ghost_flange, robot.fk(qd)[:3, 3], atol=1e-5)
+    assert np.asarray(scene.drawing.ghosts[6].batched_scales).tolist().count(1.0) == 1
 
     # Any gesture goes back to the interactive robot.
     scene.set_joints(np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.0]))
