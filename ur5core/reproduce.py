@@ -82,6 +82,8 @@ def report(progress: Callable[[str], None] | None = None) -> str:
     # -- regulation ------------------------------------------------------------------------
     r = runs["4.1.1"]
     q_eq = _equilibrium(lambda q: kp * (qd - q) - robot.gravity(q), qd)
+    e_eq = qd - q_eq
+    first_order_off = 100.0 * np.abs(g / kp - e_eq) / np.maximum(np.abs(e_eq), 1e-300)
     rows.append(("4.1.1", "a steady-state error on some joints",
                  f"offset {_v(r.e[-1])} rad; predicted fixed point of Kp(qd-q)=g(q): "
                  f"{_v(qd - q_eq)}; Kp^-1 g(qd) = {_v(g / kp)}", "yes"))  # fmt: skip
@@ -90,7 +92,8 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         f"Final error {_v(r.e[-1], '{:.4g}')} rad, equal to the equilibrium of "
         f"Kp (qd - q) = g(q) solved independently ({_v(qd - q_eq, '{:.4g}')}, difference "
         f"{np.max(np.abs(r.q[-1] - q_eq)):.1e}). The first-order estimate Kp^-1 g(qd) = "
-        f"{_v(g / kp, '{:.4g}')} is about 20 % off on joints 2 and 3 because "
+        f"{_v(g / kp, '{:.4g}')} is {first_order_off[1]:.0f} % and {first_order_off[2]:.0f} % "
+        "off on joints 2 and 3 because "
         f"||dg/dq|| / Kp = {bound.alpha / kp:.2f} is not small. Joints 1 and 6 carry no "
         "gravity torque, so they reach qd, as in the report's plot ('some of the joints').\n"
     )
@@ -102,6 +105,7 @@ def report(progress: Callable[[str], None] | None = None) -> str:
                      "yes"))  # fmt: skip
     r = runs["4.1.3"]
     q_eq3 = _equilibrium(lambda q: kp * (qd - q) - 0.1 * robot.gravity(q), qd)
+    q_eq_s01 = _equilibrium(lambda q: kp * (qd - q) - 0.9 * robot.gravity(q), qd)
     rows.append(("4.1.3", "a small offset remains",
                  f"offset {_v(r.e[-1])} rad (max {r.metrics.max_final_error:.2e}); predicted "
                  f"{_v(qd - q_eq3)}", "yes"))  # fmt: skip
@@ -114,10 +118,13 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         f"g_hat = 0.9 g: the offset {r.metrics.max_final_error:.2e} rad matches the "
         f"equilibrium Kp (qd - q) = 0.1 g(q) ({np.max(np.abs(qd - q_eq3)):.2e} rad) to "
         f"{np.max(np.abs(r.q[-1] - q_eq3)):.0e}. With s = 0.1 (the other reading) the "
-        "offset would be nine times larger.\n"
+        f"offset would be {np.max(np.abs(qd - q_eq_s01)) / np.max(np.abs(qd - q_eq3)):.1f} "
+        "times larger.\n"
     )
     r = runs["4.1.5"]
     longer = scenarios.run("4.1.5", duration=40.0, output_rate=100.0)
+    rises = np.nonzero(np.diff(np.max(np.abs(r.e), axis=1)) > 0)[0]
+    t_mono = float(r.t[rises[-1] + 1]) if rises.size else 0.0
     rows.append(("4.1.5", "some noise and an offset that tuning cannot fully remove",
                  f"error {_err_at(r, 2.5):.1e} (2.5 s), {_err_at(r, 10.0):.1e} (10 s), "
                  f"{longer.metrics.max_final_error:.1e} rad (40 s); no noise",
@@ -127,8 +134,9 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         f"The integral learns g(qd) slowly (Ki / Kp = {50 / 300:.2f} 1/s): the error is "
         f"{_err_at(r, 5.0):.2e} rad at 5 s, {_err_at(r, 10.0):.2e} rad at 10 s and "
         f"{longer.metrics.max_final_error:.1e} rad after 40 s. So the 'offset' of the report "
-        "is the slow integral transient, not a permanent one. We see no noise: the error "
-        "decreases monotonically; the noise in the report's plot was most likely numerical "
+        "is the slow integral transient, not a permanent one. We see no noise: after the "
+        f"first {t_mono:.1f} s (the PD transient) the largest joint error decreases "
+        "monotonically; the noise in the report's plot was most likely numerical "
         "(its solver on this stiff loop).\n"
     )
 
