@@ -989,7 +989,7 @@ async function cancelRun() {
   if (!run) return;
   try {
     await api.del(`/api/runs/${run.id}`, `Cancelling run ${run.id}`);
-    notify(`Run ${run.id} was cancelled.`, "info", "Cancelled");
+    notify(`Cancelling run ${shortId(run.id)}…`, "info", "Cancel requested");
   } catch (err) {
     reportError(err);
   }

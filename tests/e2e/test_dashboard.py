@@ -17,6 +17,7 @@ import time
 import httpx
 import pytest
 
+from .conftest import SCREENSHOT_DIR
 from .conftest import screenshot as save_screenshot
 
 pytestmark = pytest.mark.e2e
@@ -29,10 +30,18 @@ LIVE_PARAMS = {"kp": "400", "gamma": "0.01", "period": "0.05"}
 SHORT = {"duration": 2.0, "output_rate": 50.0}
 
 
-def screenshot(page, name: str) -> None:
-    """A full-page screenshot from the top (focus may have scrolled the page)."""
+def screenshot(page, name: str, full_page: bool = True) -> None:
+    """A screenshot from the top (focus may have scrolled the page).
+
+    The 3D scene is drawn by software WebGL here: a full-page capture of it takes ~20 s,
+    so views that embed it are captured at the viewport's size.
+    """
     page.evaluate("window.scrollTo(0, 0)")
-    save_screenshot(page, name)
+    if full_page:
+        save_screenshot(page, name)
+    else:
+        SCREENSHOT_DIR.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(SCREENSHOT_DIR / f"{name}.png"))
 
 
 def open_dashboard(page, server, view: str = "control") -> None:
@@ -305,7 +314,7 @@ def test_scene_embedded_and_plays_a_run(live_server, page) -> None:
     assert src == live_server.scene_url.rstrip("/")
     assert page.locator("#scene-open").get_attribute("href").rstrip("/") == src
     page.wait_for_timeout(1500)  # let viser draw
-    screenshot(page, "dashboard-scene-wide")
+    screenshot(page, "dashboard-scene-wide", full_page=False)
 
     page.click("#tab-runs")
     page.locator(f'#runs-body tr[data-run="{run_id}"]').get_by_role("button", name="Open").click()
@@ -340,6 +349,6 @@ def test_every_view_fits_a_narrow_screen(live_server, browser) -> None:
             page.wait_for_timeout(400)
             width = page.evaluate("document.documentElement.scrollWidth")
             assert width <= 400, f"{view} is {width} px wide at a 400 px screen"
-            screenshot(page, f"dashboard-{view}-narrow")
+            screenshot(page, f"dashboard-{view}-narrow", full_page=view != "scene")
     finally:
         context.close()
