@@ -212,7 +212,8 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         "inertia matrix.\n\nRelative RMS errors (RMS |e| over RMS |qd - q0|): "
         + ", ".join(f"{s}: {v:.2e}" for s, v in rel.items())
         + f"; ranking {order}.\n\n"
-        "* 4.2.1 follows within 0.5 % (the report: 'almost instantly').\n"
+        f"* 4.2.1 follows within {100 * (rel['4.2.1'] or 0.0):.1f} % (the report: 'almost "
+        "instantly').\n"
         "* 4.2.2 is *not* better than 4.2.1 with Kp = 300 1/s^2: multiplied by "
         "M_hat(qd) (down to 1.3e-4 kg m^2 on the wrist) it is a far softer spring on the "
         "wrist joints than 300 N m/rad. With the same bandwidth on every joint (Kp = 2500 "
