@@ -137,10 +137,12 @@ function renderLaw(node, latex) {
   }
   const mj = window.MathJax;
   if (mj && typeof mj.tex2svgPromise === "function") {
-    mj.tex2svgPromise(latex, { display: true })
-      .then((svg) => {
+    // MathJax 3 does not break lines: one line per clause (the laws separate them by \quad).
+    const parts = latex.split(/,?\s*\\quad\s*/).filter((x) => x.trim());
+    Promise.all(parts.map((part) => mj.tex2svgPromise(part, { display: true })))
+      .then((svgs) => {
         node.textContent = "";
-        node.append(svg);
+        for (const svg of svgs) node.append(el("div", { class: "law-line" }, svg));
         node.setAttribute("data-rendered", "mathjax");
       })
       .catch(() => showRawLaw(node, latex));

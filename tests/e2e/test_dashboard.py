@@ -95,7 +95,7 @@ def test_launch_watch_live_then_metrics(live_server, page) -> None:
     assert "learning" in page.locator("#ctrl-title").inner_text().lower()
     page.wait_for_selector("#ctrl-law[data-rendered]")
     assert page.locator("#ctrl-law").get_attribute("data-rendered") == "mathjax"
-    assert page.locator("#ctrl-law svg").count() == 1  # typeset, not raw LaTeX
+    assert page.locator("#ctrl-law svg").count() >= 1  # typeset, not raw LaTeX
     kp = page.locator('[data-field="kp"] input')
     assert kp.input_value() == "300"  # the report's default, from the schema
     for name, value in LIVE_PARAMS.items():
