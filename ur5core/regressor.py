@@ -74,9 +74,19 @@ _SEED = 20261213
 _RANK_RTOL = 1e-9
 
 
+def _check_params(params: object) -> None:
+    if not isinstance(params, UR5Params):
+        raise InvalidParameterError(f"params must be a UR5Params, got {type(params).__name__}")
+
+
 @lru_cache(maxsize=32)
-def _model(params: UR5Params) -> RigidBodyModel:
+def _cached_model(params: UR5Params) -> RigidBodyModel:
     return RigidBodyModel(params)
+
+
+def _model(params: UR5Params) -> RigidBodyModel:
+    _check_params(params)
+    return _cached_model(params)
 
 
 def _states(q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> tuple[tuple[int, ...], list[F64]]:
@@ -252,8 +262,14 @@ def _name(kept: int, terms: list[tuple[int, float]], lengths: tuple[tuple[str, f
     return out
 
 
-@lru_cache(maxsize=32)
 def base_parameters(params: UR5Params) -> BaseParameters:
+    """Base parameters of ``params`` (cached); see :func:`_base_parameters`."""
+    _check_params(params)
+    return _base_parameters(params)
+
+
+@lru_cache(maxsize=32)
+def _base_parameters(params: UR5Params) -> BaseParameters:
     """Base parameters of ``params`` by QR decomposition of stacked regressors (cached).
 
     ``W`` stacks the regressors of 100 random (q, dq, ddq) samples (600 x 60). Its numerical
@@ -384,6 +400,9 @@ def identify(
         q, dq, ddq, tau: (N, 6) or any (..., 6) samples, broadcast together.
         friction: estimate joint friction too.
     """
+    _check_params(params)
+    if not isinstance(friction, bool | np.bool_):
+        raise InvalidParameterError(f"friction must be a boolean, got {friction!r}")
     shape, (qf, vf, af) = _states(q, dq, ddq)
     t = as_joints(tau, "tau")
     try:

@@ -356,3 +356,23 @@ def test_ilc_update_learns_the_feedforward(rng: np.random.Generator) -> None:
     assert c.update_times(10.0) == (2.5, 5.0, 7.5)
     c.reset(np.zeros(6), np.zeros(6))  # a new run forgets what the last one learnt
     np.testing.assert_allclose(c.torque(0.0, qd, np.zeros(6), np.zeros(0)), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"gamma": "x"}, {"gamma": -1.0}, {"samples": 0}, {"samples": float("inf")},
+     {"seed": "x"}, {"seed": -1}, {"params": "ur5"}],
+)  # fmt: skip
+def test_ilc_bound_bad_arguments_raise(kwargs: dict) -> None:
+    with pytest.raises(ur5core.UR5Error):
+        C.ilc_bound(**kwargs)
+
+
+def test_integer_parameter_kind_rejects_non_integers() -> None:
+    from ur5core.controllers.base import ParamInfo
+
+    info = ParamInfo("n", "int", 1, 0, 10, "", "a count")
+    assert info.validate(3) == 3 and info.validate(4.0) == 4
+    for bad in (float("inf"), float("nan"), 2.5, 11, "3", True):
+        with pytest.raises(ur5core.InvalidParameterError):
+            info.validate(bad)

@@ -217,6 +217,10 @@ def test_identify_payload_and_friction(rng):
         lambda: reg.identify(P, Z3, Z3, Z3, Z3),
         lambda: reg.identify(P, Z9, Z9, Z9, np.zeros((4, 6))),
         lambda: reg.identify(P, Z9, Z9, Z9, "tau"),
+        lambda: reg.identify(P, Z9, Z9, Z9, Z9, friction="yes"),
+        lambda: reg.regressor("ur5", Z3, Z3, Z3),
+        lambda: reg.base_parameters("ur5"),
+        lambda: reg.parameter_vector(None),
     ],
 )  # fmt: skip
 def test_bad_input_raises_ur5error(call):

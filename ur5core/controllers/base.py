@@ -141,7 +141,7 @@ class ParamInfo:
         ):
             raise InvalidParameterError(f"parameter {name!r} must be a number, got {value!r}")
         if self.kind == "int":
-            if float(value) != int(value):
+            if not math.isfinite(float(value)) or float(value) != int(value):
                 raise InvalidParameterError(f"parameter {name!r} must be an integer, got {value}")
             v: Any = int(value)
         else:

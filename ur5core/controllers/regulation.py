@@ -450,13 +450,16 @@ def ilc_bound(
     try:
         gamma_f = float(gamma)
         n = int(samples)
-    except (TypeError, ValueError):
-        raise InvalidParameterError("gamma must be a number and samples an integer") from None
+        seed_i = int(seed)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidParameterError("gamma must be a number, samples and seed integers") from None
+    if seed_i < 0:
+        raise InvalidParameterError(f"seed must be a non-negative integer, got {seed!r}")
     if not math.isfinite(gamma_f) or gamma_f <= 0:
         raise InvalidParameterError(f"gamma must be positive, got {gamma!r}")
     if n < 1 or n > 10**6:
         raise InvalidParameterError(f"samples must lie in [1, 1e6], got {samples!r}")
-    return _ilc_bound(p, gamma_f, n, int(seed))
+    return _ilc_bound(p, gamma_f, n, seed_i)
 
 
 @lru_cache(maxsize=32)
