@@ -7,6 +7,9 @@ import os
 import sys
 
 from .config import get_settings
+from .logging import log_config
+
+_GRACEFUL_SHUTDOWN = 2.0  # [s] for open connections (event streams) after SIGTERM
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -32,7 +35,17 @@ def _serve(args: argparse.Namespace) -> int:
         "Press Ctrl-C to stop.\n"
     )
     sys.stdout.flush()
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level=settings.log_level)
+    uvicorn.run(
+        app,
+        host=settings.host,
+        port=settings.port,
+        log_config=log_config(settings.log_level, settings.log_format),
+        log_level=settings.log_level,
+        access_log=False,  # app.logging.AccessLogMiddleware writes one line per request
+        # On SIGTERM, open event streams get this long before they are cut; then the
+        # lifespan marks in-flight runs interrupted and stops the workers and the scene.
+        timeout_graceful_shutdown=_GRACEFUL_SHUTDOWN,
+    )
     return 0
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -30,7 +30,12 @@ class Settings(BaseSettings):
     static_dir: Path | None = Field(
         None, description="Folder of the dashboard files (default: the checkout's static/)."
     )
-    log_level: str = Field("info", description="Log level (debug, info, warning, error).")
+    log_level: Literal["debug", "info", "warning", "error", "critical"] = Field(
+        "info", description="Log level (debug, info, warning, error, critical)."
+    )
+    log_format: Literal["text", "json"] = Field(
+        "text", description="Log line format: text (key=value pairs) or json (one object a line)."
+    )
     # -- REST API and run service (app/api, app/runs) -----------------------------------------
     workers: int = Field(2, ge=1, le=32, description="Worker processes that execute runs.")
     queue_size: int = Field(
@@ -61,6 +66,11 @@ class Settings(BaseSettings):
         if isinstance(value, str):
             return [o.strip() for o in value.split(",") if o.strip()]
         return value
+
+    @field_validator("log_level", "log_format", mode="before")
+    @classmethod
+    def _lower(cls, value: object) -> object:
+        return value.strip().lower() if isinstance(value, str) else value
 
 
 @lru_cache

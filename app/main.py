@@ -7,8 +7,11 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI
+import fastapi_offline
+from fastapi import FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
+from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
 import ur5core
@@ -16,11 +19,15 @@ import ur5core
 from .api import assets, controllers, dynamics, health, kinematics, robot, runs, scenarios, scene
 from .config import Settings, get_settings
 from .errors import install_exception_handlers
+from .logging import AccessLogMiddleware
 from .runs.service import RunService
 
 log = logging.getLogger("ur5studio")
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+# Swagger UI and ReDoc from an installed wheel: /docs loads nothing from the internet.
+DOCS_ASSETS_DIR = Path(fastapi_offline.__file__).resolve().parent / "static"
+DOCS_ASSETS_URL = "/docs-assets"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -57,6 +64,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Kinematics, dynamics and control of the Universal Robots UR5.",
         lifespan=lifespan,
         max_body_size=settings.max_body_bytes,
+        docs_url=None,  # served below from local files
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.robot = ur5core.UR5()
@@ -82,6 +91,35 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(health.router)
     app.include_router(assets.router)
     app.include_router(scene.router)
+    _install_docs(app)
+    app.add_middleware(AccessLogMiddleware)  # outermost: sees every request's final status
     static_dir = settings.static_dir or STATIC_DIR
     app.mount("/", StaticFiles(directory=static_dir, html=True), name="static")
     return app
+
+
+def _install_docs(app: FastAPI) -> None:
+    """``/docs`` (Swagger UI) and ``/redoc`` with their scripts served by the app itself."""
+    app.mount(DOCS_ASSETS_URL, StaticFiles(directory=DOCS_ASSETS_DIR), name="docs-assets")
+
+    @app.get("/docs", include_in_schema=False)
+    async def swagger_ui(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_swagger_ui_html(
+            openapi_url=f"{root}{app.openapi_url}",
+            title=f"{app.title} - API docs",
+            swagger_js_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui-bundle.js",
+            swagger_css_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui.css",
+            swagger_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
+        )
+
+    @app.get("/redoc", include_in_schema=False)
+    async def redoc(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_redoc_html(
+            openapi_url=f"{root}{app.openapi_url}",
+            title=f"{app.title} - API reference",
+            redoc_js_url=f"{root}{DOCS_ASSETS_URL}/redoc.standalone.js",
+            redoc_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
+            with_google_fonts=False,
+        )

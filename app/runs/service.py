@@ -175,11 +175,12 @@ class RunService:
         self.started = False
 
     def workers_status(self) -> dict[str, int]:
-        """``{"total", "ready", "busy", "queued"}``: the pool at a glance."""
+        """``{"total", "ready", "alive", "busy", "queued"}``: the pool at a glance."""
         with self._lock:
             return {
                 "total": len(self._workers),
                 "ready": sum(1 for w in self._workers if w.ready and w.process.is_alive()),
+                "alive": sum(1 for w in self._workers if w.process.is_alive()),
                 "busy": sum(1 for w in self._workers if w.run_id is not None),
                 "queued": len(self._pending),
             }
@@ -245,6 +246,10 @@ class RunService:
             run.log.append("progress", {"status": "queued", "progress": 0.0, "t": 0.0})
             self._live[run_id] = run
             self._pending.append(run_id)
+            log.info(
+                "run queued",
+                extra={"run_id": run_id, "source": source, "queue_length": len(self._pending)},
+            )
             self._dispatch()
             return self._live_view(run)
 
@@ -508,6 +513,20 @@ class RunService:
         # Compressing and writing happen in _flush, outside the service's lock; the run
         # stays in memory (finished) until it is in the store.
         self._to_persist.append(run)
+        log.log(
+            logging.WARNING if status in ("failed", "interrupted") else logging.INFO,
+            "run finished",
+            extra={
+                "run_id": run.id,
+                "status": status,
+                "duration_s": round(
+                    run.final["finished_at"] - (run.started_at or run.created_at), 3
+                ),
+                "n_samples": len(arrays["t"]) if arrays and "t" in arrays else 0,
+                "reason": payload["reason"],
+                "error": error,
+            },
+        )
         if run.worker is not None and self._workers[run.worker].run_id == run.id:
             self._workers[run.worker].run_id = None
 
@@ -573,6 +592,14 @@ class RunService:
             return
         if kind == "started":
             run.status, run.started_at = "running", time.time()
+            log.info(
+                "run started",
+                extra={
+                    "run_id": run.id,
+                    "worker": index,
+                    "waited_s": round(run.started_at - run.created_at, 3),
+                },
+            )
             self.store.update(run.id, status="running", started_at=run.started_at)
             run.log.append("progress", {"status": "running", "progress": 0.0, "t": 0.0})
         elif kind == "chunk":
