@@ -96,6 +96,7 @@ MAX_DURATION = 3600.0
 MAX_OUTPUT_RATE = 10000.0
 MAX_SAMPLES = 2_000_000
 MAX_CONTROL_RATE = 100000.0
+MAX_CONTROL_SAMPLES = 1_000_000
 #: The velocities' absolute tolerance is this times ``atol`` (which applies to q and to the
 #: controller states): velocity errors in the stiff modes decay within microseconds, and the
 #: position accuracy is unchanged (every scenario stays within 5e-7 rad of a 1e-4 tighter
@@ -275,6 +276,15 @@ class Simulation:
                 f"torque_limits must be a boolean, got {type(torque_limits).__name__}"
             )
         self.torque_limits = bool(torque_limits)
+        if self.control_rate is not None:
+            n_ctrl = math.floor(self.duration * self.control_rate + 1e-9)
+            if n_ctrl > MAX_CONTROL_SAMPLES:
+                # every controller sample restarts the solver (about 0.1 ms each)
+                raise InvalidParameterError(
+                    f"control_rate {self.control_rate:g} Hz over {self.duration:g} s gives "
+                    f"{n_ctrl} controller samples, more than {MAX_CONTROL_SAMPLES}; lower "
+                    "control_rate or shorten the run"
+                )
         self.rtol = _positive(rtol, "rtol", 1.0)
         self.atol = _positive(atol, "atol", 1.0)
         self.max_speed = _positive(max_speed, "max_speed", 1e6)

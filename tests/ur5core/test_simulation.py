@@ -285,13 +285,14 @@ BAD_SIM_ARGS = [
     {"q0": [1e300] * 6},
     {"dq0": [1e3] * 6},
     {"label": "x"},
+    {"duration": 3600.0, "control_rate": 1e5},  # 3.6e8 solver restarts: refused up front
 ]
 
 
 @pytest.mark.parametrize("kwargs", BAD_SIM_ARGS)
 def test_more_bad_arguments_raise(robot: ur5core.UR5, kwargs: dict) -> None:
     with pytest.raises(ur5core.UR5Error):
-        ur5core.simulate(robot, C.make("pd"), duration=0.01, **kwargs)
+        ur5core.simulate(robot, C.make("pd"), **{"duration": 0.01, **kwargs})
 
 
 class _BadTrajectory:
