@@ -316,3 +316,22 @@ class _BadTrajectory:
 def test_bad_references_raise(robot: ur5core.UR5, cid: str, reference) -> None:  # noqa: ANN001
     with pytest.raises(ur5core.UR5Error):
         ur5core.simulate(robot, C.make(cid), duration=0.01, reference=reference)
+
+
+class _ScalarOnlyReference:
+    """A user reference whose evaluate() takes one float at a time."""
+
+    def evaluate(self, t):  # noqa: ANN001, ANN202
+        s, c = np.sin(float(t)), np.cos(float(t))
+        return np.full(6, 0.1 * s), np.full(6, 0.1 * c), np.full(6, -0.1 * s)
+
+
+def test_scalar_only_reference_is_sampled_point_by_point(robot: ur5core.UR5) -> None:
+    run = ur5core.simulate(
+        robot, C.make("fbl_pd"), duration=1.0, output_rate=100.0, reference=_ScalarOnlyReference()
+    )
+    assert run.status == "completed"
+    np.testing.assert_allclose(run.qd, 0.1 * np.sin(run.t)[:, None] * np.ones(6), atol=1e-15)
+    np.testing.assert_allclose(run.dqd, 0.1 * np.cos(run.t)[:, None] * np.ones(6), atol=1e-15)
+    # computed torque: e'' + Kd e' + Kp e = 0 from e(0) = 0, e'(0) = 0.1 decays
+    assert np.max(np.abs(run.e[-10:])) < 1e-3

@@ -339,12 +339,18 @@ class JointTarget:
         n = t.shape[0]
         if self.qd_const is not None:
             return np.tile(self.qd_const, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6))
-        q, dq, ddq = self.trajectory.evaluate(t)
-        return (
-            np.asarray(q, dtype=np.float64).reshape(n, 6),
-            np.asarray(dq, dtype=np.float64).reshape(n, 6),
-            np.asarray(ddq, dtype=np.float64).reshape(n, 6),
-        )
+        try:
+            q, dq, ddq = self.trajectory.evaluate(t)
+            return (
+                np.asarray(q, dtype=np.float64).reshape(n, 6),
+                np.asarray(dq, dtype=np.float64).reshape(n, 6),
+                np.asarray(ddq, dtype=np.float64).reshape(n, 6),
+            )
+        except (TypeError, ValueError):  # a reference that only takes scalar times
+            rows = [self.at(float(tk)) for tk in t]
+            return tuple(  # type: ignore[return-value]
+                np.array([r[i] for r in rows], dtype=np.float64).reshape(n, 6) for i in range(3)
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly description."""
