@@ -141,6 +141,12 @@ def report(progress: Callable[[str], None] | None = None) -> str:
     )
 
     # -- ILC -------------------------------------------------------------------------------
+    def ilc_agree(sid: str, r: Run) -> str:
+        converged = r.metrics.max_final_error is not None and r.metrics.max_final_error < 1e-6
+        if sid == "4.1.6":
+            return "yes" if converged else "no"
+        return "no" if converged else "yes"
+
     for sid in ("4.1.6", "4.1.6b"):
         r = runs[sid]
         errs = [e.data["error_norm"] for e in r.events]
@@ -150,7 +156,7 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         rows.append((sid, ilc_says,
                      f"|qd - q_i| = {_v(errs[:5], '{:.1e}')} ...; final "
                      f"{r.metrics.max_final_error:.0e} rad; bound kp_min = {bound.kp_min:.1f}",
-                     "yes" if sid == "4.1.6" else "no"))  # fmt: skip
+                     ilc_agree(sid, r)))  # fmt: skip
         del kpx
     e6 = [e.data["error_norm"] for e in runs["4.1.6"].events]
     e6b = [e.data["error_norm"] for e in runs["4.1.6b"].events]
@@ -192,8 +198,11 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         m = r.metrics
         win = (r.t > 4.0) & (r.t <= 5.0)
         rms45 = float(np.sqrt(np.mean(np.sum(r.e[win] ** 2, axis=1))))
-        agree = {"4.2.1": "yes", "4.2.2": "no (with these gains)", "4.2.3": "yes",
-                 "4.2.4": "partly"}[sid]  # fmt: skip
+        better = (runs["4.2.2"].metrics.relative_rms_error or 0.0) < (
+            runs["4.2.1"].metrics.relative_rms_error or 0.0
+        )
+        agree = {"4.2.1": "yes", "4.2.2": "yes" if better else "no (with these gains)",
+                 "4.2.3": "yes", "4.2.4": "partly"}[sid]  # fmt: skip
         rows.append((sid, t_says[sid],
                      f"relative RMS error {m.relative_rms_error:.2e}; RMS |e| over 4-5 s "
                      f"{rms45:.1e} rad; final {m.max_final_error:.1e} rad", agree))  # fmt: skip
@@ -237,10 +246,17 @@ def report(progress: Callable[[str], None] | None = None) -> str:
         r = runs[sid]
         m = r.metrics
         ts = m.task_settling_time
-        agree = {"4.3.1": "yes", "4.3.2": "no (slower)", "4.3.3": "runs the whole 5 s"}[sid]
+        t431 = runs["4.3.1"].metrics.task_settling_time
+        sooner = ts is not None and t431 is not None and ts < t431
+        agree = {
+            "4.3.1": "yes",
+            "4.3.2": "yes" if sooner else "no (slower)",
+            "4.3.3": "runs the whole 5 s" if r.status == "completed" else "no",
+        }[sid]
+        settles = f"settles (|e| < 1 mm) at {ts:.2f} s" if ts is not None else "not settled"
         rows.append((sid, c_says[sid],
-                     f"final |p_d - p| = {m.task_final_error:.1e} m; settles (|e| < 1 mm) "
-                     f"at {ts:.2f} s" if ts is not None else "not settled", agree))  # fmt: skip
+                     f"final |p_d - p| = {m.task_final_error:.1e} m; {settles}",
+                     agree))  # fmt: skip
     undamped = scenarios.run("4.3.2", params={"kd": 20.0, "kd_joint": 0.0}, duration=10.0)
     r33 = runs["4.3.3"]
     lin = r33.extras["e_p"][0][None, :] * ((1 + 10 * r33.t) * np.exp(-10 * r33.t))[:, None]
