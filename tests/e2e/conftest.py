@@ -92,8 +92,10 @@ def stop_server(server: LiveServer) -> None:
             server.process.wait()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def live_server(tmp_path_factory) -> Iterator[LiveServer]:
+    # One server per test module: the 3D scene is shared by every client on purpose, so a
+    # module that leaves it in playback must not change what the next module sees.
     server = start_server(tmp_path_factory.mktemp("ur5data"))
     try:
         yield server
