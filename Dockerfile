@@ -34,7 +34,8 @@ USER 10001:10001
 VOLUME ["/data"]
 EXPOSE 8000 8080
 
+# Healthy when /api/health answers "status": "ok" ("degraded": the store or workers fail).
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
-    CMD ["python", "-c", "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:' + os.environ.get('UR5_PORT', '8000') + '/api/health', timeout=4)"]
+    CMD ["python", "-c", "import json, os, urllib.request; r = urllib.request.urlopen('http://127.0.0.1:' + os.environ.get('UR5_PORT', '8000') + '/api/health', timeout=4); raise SystemExit(json.load(r)['status'] != 'ok')"]
 
 CMD ["ur5", "serve"]
