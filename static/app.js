@@ -1051,6 +1051,11 @@ async function loadRuns() {
   const total = state.runsTotal;
   const to = state.runsOffset + items.length;
   $("#runs-page").textContent = items.length ? `${state.runsOffset + 1}–${to}${total !== null ? ` of ${total}` : ""}` : "";
+  // Follow runs that are still computing (only while this view is on screen).
+  clearTimeout(state.runsTimer);
+  if (items.some((r) => LIVE.has(r.status))) {
+    state.runsTimer = setTimeout(() => { if (!$("#view-runs").hidden) loadRuns(); }, 1500);
+  }
   $("#runs-prev").disabled = state.runsOffset === 0;
   $("#runs-next").disabled = total !== null ? to >= total : items.length < state.runsLimit;
   updateOverlayButton();

@@ -17,7 +17,7 @@ import time
 import httpx
 import pytest
 
-from .conftest import SCREENSHOT_DIR
+from .conftest import SCREENSHOT_DIR, start_server, stop_server
 from .conftest import screenshot as save_screenshot
 
 pytestmark = pytest.mark.e2e
@@ -304,7 +304,18 @@ def test_kinematics_pose_ik_and_singularity(live_server, page) -> None:
     assert "near" in page.locator('[data-factor="wrist"] .chip').text_content()
 
 
-def test_scene_embedded_and_plays_a_run(live_server, page) -> None:
+@pytest.fixture
+def own_server(tmp_path):
+    """A server of this test's own: playing a run changes the scene every client shares."""
+    server = start_server(tmp_path / "data")
+    try:
+        yield server
+    finally:
+        stop_server(server)
+
+
+def test_scene_embedded_and_plays_a_run(own_server, page) -> None:
+    live_server = own_server
     run_id = post_run(live_server, {"controller": "pd_gravity", **SHORT})
     wait_finished(live_server, run_id)
     open_dashboard(page, live_server, "scene")
@@ -323,6 +334,9 @@ def test_scene_embedded_and_plays_a_run(live_server, page) -> None:
         page.click("#live-play")
     assert resp.value.status == 200
     assert page.locator("#view-scene").is_visible()
+    scene = httpx.get(f"{live_server.url}/api/scene", timeout=10).json()["state"]
+    assert scene["mode"] == "playback"
+    assert run_id in json.dumps(scene["playback"])
 
 
 def test_every_view_fits_a_narrow_screen(live_server, browser) -> None:
@@ -352,3 +366,22 @@ def test_every_view_fits_a_narrow_screen(live_server, browser) -> None:
             screenshot(page, f"dashboard-{view}-narrow", full_page=view != "scene")
     finally:
         context.close()
+
+
+def test_page_loads_nothing_from_elsewhere(live_server, page) -> None:
+    urls: list[str] = []
+    page.on("request", lambda req: urls.append(req.url))
+    open_dashboard(page, live_server)
+    page.wait_for_selector("#ctrl-law[data-rendered=mathjax]")
+    for view in ("runs", "kinematics", "scene"):
+        page.click(f"#tab-{view}")
+    page.locator("#scene-frame-wrap iframe").wait_for()
+    page.wait_for_timeout(1500)
+    local = (live_server.url, live_server.scene_url, "data:", "blob:")
+    assert urls
+    assert [u for u in urls if not u.startswith(local)] == []
+    # The vendored libraries come from installed wheels, and nothing else is served there.
+    assert any(u.endswith("/vendor/plotly.min.js") for u in urls)
+    assert any("/vendor/mathjax/" in u for u in urls)
+    r = httpx.get(f"{live_server.url}/vendor/mathjax/..%2F..%2F..%2Fpyproject.toml", timeout=10)
+    assert r.status_code == 404
