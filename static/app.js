@@ -667,7 +667,7 @@ async function openRun(id, { label } = {}) {
     a.setAttribute("download", `ur5-run-${id}.${ext === "data" ? "json" : "csv"}`);
     a.hidden = true;
   }
-  $("#live-play").hidden = !hasPath("/api/scene/playback", "post");
+  $("#live-play").hidden = true; // until the run has data to replay
   let info;
   try {
     info = await api.get(`/api/runs/${id}`, `Loading run ${id}`);
@@ -779,6 +779,7 @@ async function finishRun(run, info) {
   if (info.status === "completed") setProgress(1);
   else if (info.progress !== undefined && info.progress !== null) setProgress(info.progress);
   const hasData = !LIVE.has(info.status);
+  $("#live-play").hidden = !(hasData && hasPath("/api/scene/playback", "post") && state.scene?.enabled);
   $("#live-csv").hidden = !hasData;
   $("#live-json").hidden = !hasData;
   if (hasData) {
