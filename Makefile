@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 CHROMIUM ?= /usr/bin/chromium
+NGINX    ?= /usr/sbin/nginx
 
-.PHONY: run test lint bench reproduce clean chromium
+.PHONY: run test lint bench reproduce clean chromium nginx
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -37,14 +38,26 @@ chromium:
 		exit 1; \
 	fi
 
+# The reverse-proxy test runs the README's nginx snippet (tests/deploy/test_reverse_proxy.py).
+nginx:
+	@if [ -x "$(NGINX)" ]; then :; \
+	elif [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
+		echo "Installing Debian's nginx for the reverse-proxy test..."; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nginx-light >/dev/null; \
+	else \
+		echo "The reverse-proxy test needs nginx at $(NGINX)."; \
+		echo "Install it with: sudo apt-get install -y nginx-light  (or set NGINX=/path/to/nginx)"; \
+		exit 1; \
+	fi
+
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 	@if [ -f Dockerfile ]; then $(BIN)/hadolint Dockerfile; fi
 
-test: $(VENV)/.installed-test chromium lint
-	UR5_CHROMIUM=$(CHROMIUM) $(BIN)/python -m pytest
+test: $(VENV)/.installed-test chromium nginx lint
+	UR5_CHROMIUM=$(CHROMIUM) UR5_NGINX=$(NGINX) $(BIN)/python -m pytest
 
 bench: $(VENV)/.installed-bench
 	@for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

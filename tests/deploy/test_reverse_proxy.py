@@ -4,6 +4,7 @@ API, the scene page and the scene's websocket all work through the proxy."""
 from __future__ import annotations
 
 import asyncio
+import os
 import re
 import shutil
 import subprocess
@@ -20,7 +21,7 @@ from .test_dockerfile import ROOT
 
 pytestmark = pytest.mark.slow
 
-NGINX = shutil.which("nginx") or "/usr/sbin/nginx"
+NGINX = os.environ.get("UR5_NGINX") or shutil.which("nginx") or "/usr/sbin/nginx"
 
 
 def readme_nginx_snippet() -> str:
