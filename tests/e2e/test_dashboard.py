@@ -23,9 +23,9 @@ from .conftest import screenshot as save_screenshot
 pytestmark = pytest.mark.e2e
 
 # A run that takes a few seconds of wall time, so that it can be watched while it computes:
-# ILC learning every 50 ms (a restart of the stiff integrator at each update), 40 streamed
-# chunks. The defaults finish 10 s of simulated time in about 0.1 s.
-LIVE_RUN = {"controller": "ilc_gravity", "duration": 20.0, "output_rate": 20.0}
+# ILC learning every 50 ms (a restart of the stiff integrator at each update), 120 streamed
+# chunks, 3-6 s here. The defaults finish 10 s of simulated time in about 0.1 s.
+LIVE_RUN = {"controller": "ilc_gravity", "duration": 30.0, "output_rate": 20.0}
 LIVE_PARAMS = {"kp": "400", "gamma": "0.01", "period": "0.05"}
 SHORT = {"duration": 2.0, "output_rate": 50.0}
 
@@ -152,7 +152,7 @@ def test_launch_watch_live_then_metrics(live_server, page) -> None:
     alpha = page.locator('[data-ilc-bound] [data-info="alpha"]').inner_text()
     assert math.isclose(float(alpha.split()[0]), bound["alpha"], rel_tol=1e-4)
     updates = [e for e in info["events"] if e["kind"] == "ilc_update"]
-    assert len(updates) >= 20 * 10  # one every 50 ms for 20 s (the last may fall at the end)
+    assert len(updates) >= LIVE_RUN["duration"] / 0.05 - 1  # one every 50 ms
     assert f"ILC iterations ({len(updates)})" in page.locator("#metrics").text_content()
     last_row = page.locator(".ilc-table tbody tr").last.locator("td").all_inner_texts()
     assert int(last_row[0]) == updates[-1]["data"]["iteration"]
