@@ -30,6 +30,19 @@ LIVE_PARAMS = {"kp": "400", "gamma": "0.01", "period": "0.05"}
 SHORT = {"duration": 2.0, "output_rate": 50.0}
 
 
+@pytest.fixture(autouse=True)
+def no_script_errors(request):
+    """Every test fails on an uncaught exception in the page's scripts."""
+    if "page" not in request.fixturenames:
+        yield
+        return
+    page = request.getfixturevalue("page")
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    yield
+    assert errors == [], errors
+
+
 def screenshot(page, name: str, full_page: bool = True) -> None:
     """A screenshot from the top (focus may have scrolled the page).
 
@@ -344,6 +357,8 @@ def test_every_view_fits_a_narrow_screen(live_server, browser) -> None:
     wait_finished(live_server, run_id)
     context = browser.new_context(viewport={"width": 400, "height": 860})
     page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
     try:
         open_dashboard(page, live_server, "runs")
         page.locator(f'#runs-body tr[data-run="{run_id}"]').get_by_role(
@@ -364,6 +379,7 @@ def test_every_view_fits_a_narrow_screen(live_server, browser) -> None:
             width = page.evaluate("document.documentElement.scrollWidth")
             assert width <= 400, f"{view} is {width} px wide at a 400 px screen"
             screenshot(page, f"dashboard-{view}-narrow", full_page=view != "scene")
+        assert errors == [], errors
     finally:
         context.close()
 
