@@ -401,3 +401,22 @@ def test_page_loads_nothing_from_elsewhere(live_server, page) -> None:
     assert any("/vendor/mathjax/" in u for u in urls)
     r = httpx.get(f"{live_server.url}/vendor/mathjax/..%2F..%2F..%2Fpyproject.toml", timeout=10)
     assert r.status_code == 404
+
+
+def test_report_experiment_in_one_click(live_server, page) -> None:
+    posts = watch_posts(page, "/api/runs")
+    scenarios = httpx.get(f"{live_server.url}/api/scenarios", timeout=10).json()
+    scenario = next(s for s in scenarios if s["section"] == "4.1.2")
+    open_dashboard(page, live_server)
+    page.click(f'[data-scenario="{scenario["id"]}"]')
+    page.wait_for_selector('#live-body[data-state="final"]', timeout=60_000)
+    assert len(posts) == 1
+    assert json.loads(posts[0].post_data)["scenario"] == scenario["id"]
+    run_id = page.locator("#live-body").get_attribute("data-run")
+    info = httpx.get(f"{live_server.url}/api/runs/{run_id}", timeout=10).json()
+    assert info["status"] == "completed"
+    assert info["config"]["controller"] == scenario["controller"]
+    assert "4.1.2" in page.locator("#live-name").inner_text()
+    # The report's claim for 4.1.2: with exact gravity compensation the error vanishes.
+    final = page.locator('.metrics-table tr[data-metric="final_error"] td').all_inner_texts()
+    assert max(abs(float(x)) for x in final) < 1e-3
