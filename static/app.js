@@ -808,7 +808,7 @@ async function finishRun(run, info) {
 const METRIC_LABELS = {
   final_error: ["Final error", "rad"],
   steady_state_error: ["Steady-state error", "rad"],
-  settling_time: ["Settling time", "s"],
+  settling_time: ["Settling time (2 %)", "s"],
   overshoot: ["Overshoot", "%"],
   rms_error: ["RMS error", "rad"],
   rms: ["RMS error", "rad"],
@@ -860,7 +860,7 @@ function renderMetrics(root, info) {
         const [label, unit] = metricLabel(k);
         body.append(el("tr", { "data-metric": k },
           el("th", { scope: "row", text: `${label}${unit ? ` [${unit}]` : ""}` }),
-          ...m[k].map((v) => el("td", { class: "num", text: fmtMetric(v) }))));
+          ...m[k].map((v) => el("td", { class: "num", text: v === null && /settling/.test(k) ? "not settled" : fmtMetric(v) }))));
       }
       root.append(el("div", { class: "table-wrap" }, el("table", { class: "data metrics-table" }, el("thead", {}, head), body)));
     }
@@ -1171,7 +1171,7 @@ function renderComparison(root, rows) {
   const wanted = ["final_error", "settling_time", "overshoot", "rms_error", "peak_torque", "task_final_error", "task_rms_error"];
   const keys = wanted.filter((k) => rows.some(([, info]) => info.metrics && info.metrics[k] !== null && info.metrics[k] !== undefined));
   if (!keys.length) return;
-  const summary = (v) => (Array.isArray(v) ? (v.every(Number.isFinite) ? fmtNum(Math.max(...v.map(Math.abs))) : "not reached") : fmtMetric(v));
+  const summary = (v, k) => (Array.isArray(v) ? (v.every(Number.isFinite) ? fmtNum(Math.max(...v.map(Math.abs))) : (/settling/.test(k) ? "not settled" : "—")) : fmtMetric(v));
   root.append(el("h3", { text: "Comparison (largest over the joints)" }));
   const head = el("tr", {}, el("th", { scope: "col", text: "Run" }), ...keys.map((k) => {
     const [label, u] = metricLabel(k);
@@ -1179,7 +1179,7 @@ function renderComparison(root, rows) {
   }));
   const body = el("tbody");
   for (const [name, info] of rows) {
-    body.append(el("tr", {}, el("th", { scope: "row", text: name }), ...keys.map((k) => el("td", { class: "num", text: summary((info.metrics || {})[k]) }))));
+    body.append(el("tr", {}, el("th", { scope: "row", text: name }), ...keys.map((k) => el("td", { class: "num", text: summary((info.metrics || {})[k], k) }))));
   }
   root.append(el("div", { class: "table-wrap" }, el("table", { class: "data" }, el("thead", {}, head), body)));
 }

@@ -157,7 +157,7 @@ def test_launch_watch_live_then_metrics(live_server, page) -> None:
         assert len(cells) == 6, name
         for shown, stored in zip(cells, info["metrics"][name], strict=True):
             if stored is None:
-                assert shown in ("—", "not reached"), name
+                assert shown in ("—", "not settled"), name
             else:
                 assert math.isclose(float(shown), stored, rel_tol=1e-4, abs_tol=1e-12), name
     # ILC: the theoretical Kp bound and the iterations.
