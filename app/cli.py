@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import asyncio
+import logging
 import os
+import socket
 import sys
 
 from .config import get_settings
@@ -26,6 +29,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     from .main import create_app
 
+    server_class = _make_server_class()
     app = create_app(settings)
     shown = "127.0.0.1" if settings.host in ("0.0.0.0", "::") else settings.host
     sys.stdout.write(
@@ -35,18 +39,48 @@ def _serve(args: argparse.Namespace) -> int:
         "Press Ctrl-C to stop.\n"
     )
     sys.stdout.flush()
-    uvicorn.run(
+    config = uvicorn.Config(
         app,
         host=settings.host,
         port=settings.port,
         log_config=log_config(settings.log_level, settings.log_format),
         log_level=settings.log_level,
         access_log=False,  # app.logging.AccessLogMiddleware writes one line per request
-        # On SIGTERM, open event streams get this long before they are cut; then the
-        # lifespan marks in-flight runs interrupted and stops the workers and the scene.
+        # Connections still open this long after SIGTERM are cut.
         timeout_graceful_shutdown=_GRACEFUL_SHUTDOWN,
     )
+    server = server_class(config)
+    try:
+        server.run()
+    except KeyboardInterrupt:  # Ctrl-C: uvicorn re-raises it once it has shut down
+        pass
+    if not server.started:
+        return 3  # uvicorn's start-up failure code (e.g. the port is taken)
     return 0
+
+
+def _make_server_class() -> type:
+    import uvicorn
+
+    class Server(uvicorn.Server):
+        """uvicorn's server, ending the runs first when it shuts down (SIGTERM, Ctrl-C).
+
+        Runs in flight end ``interrupted`` and are stored before uvicorn waits for open
+        connections, so a dashboard following a run gets that last event and its stream
+        closes by itself; the lifespan then stops the workers, the scene and the store.
+        """
+
+        async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
+            app = self.config.app
+            runs = getattr(getattr(app, "state", None), "runs", None)
+            if runs is not None and hasattr(runs, "interrupt"):
+                try:
+                    await asyncio.to_thread(runs.interrupt)
+                except Exception:  # noqa: BLE001 (the lifespan's stop() still runs)
+                    logging.getLogger("ur5studio").exception("interrupting the runs failed")
+            await super().shutdown(sockets)
+
+    return Server
 
 
 def _reproduce(args: argparse.Namespace) -> int:

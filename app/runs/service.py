@@ -143,11 +143,13 @@ class RunService:
         except Exception:  # a warm-up: real requests report real errors
             log.exception("run validation warm-up failed")
 
-    def stop(self) -> None:
-        """Cancel what is in flight (marked ``interrupted``), stop workers, close the store."""
+    def interrupt(self) -> None:
+        """The first half of :meth:`stop` (on SIGTERM, before open connections are closed):
+        accept no more runs, end the running and queued ones ``interrupted`` (their event
+        streams get that last event and end), store them, and stop the workers. Reads keep
+        working until :meth:`stop`."""
         with self._lock:
-            if not self.started:
-                self.store.close()
+            if not self.started or self._stopping.is_set():
                 return
             self._stopping.set()
             for w in self._workers:
@@ -157,10 +159,21 @@ class RunService:
                     pass
             # Busy or still warming up: they would read "stop" only when done.
             busy = [w for w in self._workers if w.run_id is not None or not w.ready]
-            for run in list(self._live.values()):
+            live = [run for run in self._live.values() if run.final is None]
+            for run in live:
                 self._finish(run, "interrupted", error="the service stopped during the run")
         for w in busy:
             w.process.terminate()
+        self._flush()
+        log.info("run service stopping", extra={"interrupted": len(live)})
+
+    def stop(self) -> None:
+        """Cancel what is in flight (marked ``interrupted``), stop workers, close the store."""
+        with self._lock:
+            if not self.started:
+                self.store.close()
+                return
+        self.interrupt()
         for w in self._workers:
             w.process.join(timeout=3)
             if w.process.is_alive():

@@ -81,14 +81,16 @@ def test_sigterm_interrupts_runs_frees_ports_and_logs_one_line_per_step(tmp_path
 
         # A dashboard following a run keeps an event stream open through the shutdown.
         stream_open = threading.Event()
+        received: list[str] = []
 
         def follow() -> None:
             try:
                 with httpx.stream("GET", f"{served.url}/api/runs/{ids[0]}/events", timeout=30) as s:
-                    for _ in s.iter_lines():
+                    for line in s.iter_lines():
+                        received.append(line)
                         stream_open.set()
-            except httpx.HTTPError:
-                pass
+            except httpx.HTTPError as exc:
+                received.append(f"broken: {exc!r}")
 
         follower = threading.Thread(target=follow, daemon=True)
         follower.start()
@@ -99,12 +101,19 @@ def test_sigterm_interrupts_runs_frees_ports_and_logs_one_line_per_step(tmp_path
         served.proc.wait(timeout=30)
         elapsed = time.monotonic() - t0
         print(f"SIGTERM to exit: {elapsed:.2f} s")
+        follower.join(5)
     finally:
         served.stop()
     out = served.output()
     assert served.proc.returncode in (0, -signal.SIGTERM), out
     assert elapsed < 10, f"shutdown took {elapsed:.1f} s"
     assert nobody_listens(served.port) and nobody_listens(served.scene_port), out
+
+    # The follower's stream ended by itself, on the run's last event: interrupted.
+    assert "event: error" in received, received[-5:]
+    last_data = [x for x in received if x.startswith("data:")][-1]
+    assert json.loads(last_data[5:])["status"] == "interrupted"
+    assert not [x for x in received if x.startswith("broken")], received[-3:]
 
     # The store, read with plain sqlite3: nothing left queued or running.
     with sqlite3.connect(served.data_dir / "runs.sqlite3") as db:
@@ -117,6 +126,8 @@ def test_sigterm_interrupts_runs_frees_ports_and_logs_one_line_per_step(tmp_path
     assert all({"method", "path", "status", "duration_ms", "client"} <= set(x) for x in requests)
     posts = [x for x in requests if x["method"] == "POST" and x["path"] == "/api/runs"]
     assert [x["status"] for x in posts] == [202, 202, 202]
+    streams = [x for x in requests if x["path"] == f"/api/runs/{ids[0]}/events"]
+    assert [x["status"] for x in streams] == [200]
     for i in ids:  # exactly one line per request
         lines_of_i = [x for x in requests if x["path"] == f"/api/runs/{i}"]
         assert len(lines_of_i) == polls and {x["status"] for x in lines_of_i} == {200}
