@@ -32,13 +32,14 @@ def _serve(args: argparse.Namespace) -> int:
     server_class = _make_server_class()
     app = create_app(settings)
     shown = "127.0.0.1" if settings.host in ("0.0.0.0", "::") else settings.host
-    sys.stdout.write(
-        f"UR5 Studio\n  dashboard and API: http://{shown}:{settings.port}\n"
-        f"  API docs:          http://{shown}:{settings.port}/docs\n"
-        f"  3D scene:          http://{shown}:{settings.scene_port}\n"
-        "Press Ctrl-C to stop.\n"
-    )
-    sys.stdout.flush()
+    if settings.log_format == "text":  # json: every line of the output is a JSON object
+        sys.stdout.write(
+            f"UR5 Studio\n  dashboard and API: http://{shown}:{settings.port}\n"
+            f"  API docs:          http://{shown}:{settings.port}/docs\n"
+            f"  3D scene:          http://{shown}:{settings.scene_port}\n"
+            "Press Ctrl-C to stop.\n"
+        )
+        sys.stdout.flush()
     config = uvicorn.Config(
         app,
         host=settings.host,
