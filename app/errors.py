@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import uuid
 from collections.abc import Sequence
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -19,7 +20,13 @@ from ur5core.errors import UnknownNameError, UR5Error
 
 log = logging.getLogger("ur5studio.api")
 
-__all__ = ["FieldError", "NotFoundError", "QueueFullError", "install_exception_handlers"]
+__all__ = [
+    "BodyLimitMiddleware",
+    "FieldError",
+    "NotFoundError",
+    "QueueFullError",
+    "install_exception_handlers",
+]
 
 
 class FieldError(ValueError):
@@ -125,3 +132,49 @@ def install_exception_handlers(app: FastAPI) -> None:
         error_id = uuid.uuid4().hex[:12]
         log.exception("internal error %s on %s %s", error_id, request.method, request.url.path)
         return JSONResponse({"detail": "internal error", "error_id": error_id}, status_code=500)
+
+
+class BodyLimitMiddleware:
+    """Pure ASGI middleware: a request body above ``max_bytes`` is a JSON 413.
+
+    Starlette's own limit (``FastAPI(max_body_size=...)``) answers plain text whenever the
+    request declared a too large ``Content-Length``; this one answers like every other error,
+    ``{"detail": [{"loc": ["body"], ...}]}``. A declared length is refused before the body is
+    read; a chunked body is counted while the endpoint reads it.
+    """
+
+    def __init__(self, app: Any, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    def _detail(self) -> list[dict[str, object]]:
+        msg = f"request body larger than {self.max_bytes} bytes"
+        return [{"loc": ["body"], "msg": msg, "type": "content_too_large"}]
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = None
+        for name, value in scope.get("headers", ()):
+            if name == b"content-length":
+                try:
+                    declared = int(value)
+                except ValueError:
+                    declared = None
+        if declared is not None and declared > self.max_bytes:
+            response = JSONResponse({"detail": self._detail()}, status_code=413)
+            await response(scope, receive, send)
+            return
+        received = 0
+
+        async def receive_limited() -> Any:
+            nonlocal received
+            message = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > self.max_bytes:
+                    raise StarletteHTTPException(413, detail=self._detail())
+            return message
+
+        await self.app(scope, receive_limited, send)

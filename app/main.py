@@ -18,7 +18,7 @@ import ur5core
 
 from .api import assets, controllers, dynamics, health, kinematics, robot, runs, scenarios, scene
 from .config import Settings, get_settings
-from .errors import install_exception_handlers
+from .errors import BodyLimitMiddleware, install_exception_handlers
 from .logging import AccessLogMiddleware
 from .runs.service import RunService
 
@@ -63,7 +63,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version="0.1.0",
         description="Kinematics, dynamics and control of the Universal Robots UR5.",
         lifespan=lifespan,
-        max_body_size=settings.max_body_bytes,
         docs_url=None,  # served below from local files
         redoc_url=None,
     )
@@ -92,6 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(assets.router)
     app.include_router(scene.router)
     _install_docs(app)
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)  # JSON 413
     app.add_middleware(AccessLogMiddleware)  # outermost: sees every request's final status
     static_dir = settings.static_dir or STATIC_DIR
     app.mount("/", StaticFiles(directory=static_dir, html=True), name="static")

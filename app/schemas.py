@@ -1,6 +1,7 @@
 """Pydantic request and response models of the REST API (validation lives here).
 
-Every float is finite (``allow_inf_nan=False``) and bounded; arrays have exactly the length
+Every float is finite (``allow_inf_nan=False``) and bounded, and array items are strict
+numbers (``true`` or ``"1.5"`` as a joint angle is a 422, not 1.0); arrays have exactly the length
 they must have (6 joints, 3-vectors, wxyz quaternions, 4x4 poses). Unknown fields are
 rejected so that a typo is a 422 naming the field instead of a silently ignored value.
 Units: SI and radians. Poses ``T_base_flange`` are 4x4 row-major nested lists.
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, model_validator
 
 __all__ = [
     "MAX_ACCELERATION",
@@ -51,7 +52,7 @@ class Model(BaseModel):
 
 
 def _vector(n: int, bound: float, what: str) -> Any:
-    item = Annotated[float, Field(ge=-bound, le=bound)]
+    item = Annotated[float, Strict(), Field(ge=-bound, le=bound)]
     return Annotated[
         list[item],  # type: ignore[valid-type]
         Field(min_length=n, max_length=n, description=f"{what}, exactly {n} values"),
@@ -64,7 +65,8 @@ Accelerations = _vector(6, MAX_ACCELERATION, "joint accelerations [rad/s^2]")
 Position = _vector(3, MAX_LENGTH, "position x, y, z in the base frame [m]")
 Quaternion = _vector(4, 1.0e3, "unit quaternion w, x, y, z (normalised here)")
 _Row = Annotated[
-    list[Annotated[float, Field(ge=-MAX_LENGTH, le=MAX_LENGTH)]], Field(min_length=4, max_length=4)
+    list[Annotated[float, Strict(), Field(ge=-MAX_LENGTH, le=MAX_LENGTH)]],
+    Field(min_length=4, max_length=4),
 ]
 Pose = Annotated[
     list[_Row],

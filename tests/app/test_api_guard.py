@@ -106,6 +106,14 @@ def test_422_names_the_field(raw_client) -> None:
     )
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "dq", 2]
+    # wrong types are not coerced: a boolean or a numeric string is no joint angle
+    for item in (True, "0.5"):
+        r = raw_client.post("/api/fk", json={"q": [item] + [0.0] * 5})
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"][0]["loc"] == ["body", "q", 0]
+    r = raw_client.post("/api/ik", json={"T": [[True, 0, 0, 0], *T[1:]]})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "T", 0, 0]
     # a pose that is not rigid: ur5core's error, answered 422 naming T
     bad = [[2.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
     r = raw_client.post("/api/ik", json={"T": bad})
@@ -126,12 +134,16 @@ def test_batches_and_bodies_are_bounded(raw_client) -> None:
     assert r.json()["detail"][0]["loc"] == ["body", "q"]
     assert raw_client.post("/api/fk/batch", json={"q": [Q] * 50}).status_code == 200
     big = b'{"q": [' + b"0.0," * 400_000 + b"0.0]}"
-    assert (
-        raw_client.post(
-            "/api/fk", content=big, headers={"Content-Type": "application/json"}
-        ).status_code
-        == 413
+    r = raw_client.post("/api/fk", content=big, headers={"Content-Type": "application/json"})
+    assert r.status_code == 413
+    assert r.json()["detail"][0]["loc"] == ["body"]  # JSON like every other error
+    # A chunked body (no Content-Length) is counted while it is read.
+    chunks = (b"0.0," * 100_000 for _ in range(4))
+    r = raw_client.post(
+        "/api/fk/batch", content=chunks, headers={"Content-Type": "application/json"}
     )
+    assert r.status_code == 413
+    assert r.json()["detail"][0]["loc"] == ["body"]
 
 
 def test_unknown_ids_are_404(raw_client) -> None:
