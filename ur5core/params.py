@@ -12,7 +12,7 @@ Sources:
     * Limits: UR5 data sheet: +-2 pi on every joint, 3.15 rad/s, 150 N m (joints 1-3) and
       28 N m (joints 4-6).
 
-All arrays are float64 and read-only; ``UR5Params`` is frozen and hashable by identity.
+All arrays are float64 and read-only; ``UR5Params`` is frozen, compared and hashed by value.
 Change values with :meth:`UR5Params.replace`, :meth:`UR5Params.with_payload` or
 :meth:`UR5Params.scaled`, each of which returns a new, validated instance.
 """
@@ -189,7 +189,10 @@ class UR5Params:
             com: (3,) payload centre of mass in the flange frame (DH frame 6) [m].
             inertia: (3, 3) payload inertia about its own COM [kg m^2]; a point mass if None.
         """
-        m_p = float(mass)
+        try:
+            m_p = float(mass)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"payload mass must be a number, got {mass!r}") from None
         if not np.isfinite(m_p) or m_p < 0:
             raise InvalidParameterError(f"payload mass must be finite and >= 0, got {mass!r}")
         c_p = _frozen(com, "payload com", (3,))
@@ -217,7 +220,13 @@ class UR5Params:
         """
         factors = {}
         for name, value in (("mass", mass), ("com", com), ("inertia", inertia)):
-            f = np.broadcast_to(np.asarray(value, dtype=np.float64), (6,)).copy()
+            try:
+                f = np.broadcast_to(np.asarray(value, dtype=np.float64), (6,)).copy()
+            except (TypeError, ValueError):
+                raise InvalidParameterError(
+                    f"scaled({name}=...) must be a number or 6 numbers (one per link), "
+                    f"got {value!r}"
+                ) from None
             if not np.all(np.isfinite(f)) or np.any(f <= 0):
                 raise InvalidParameterError(f"scaled({name}=...) factors must be positive")
             factors[name] = f

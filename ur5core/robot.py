@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 from numpy.typing import ArrayLike, NDArray
 
 from . import kinematics
+from .errors import InvalidParameterError
 from .params import UR5Params
 
 if TYPE_CHECKING:
@@ -28,6 +29,8 @@ class UR5:
     """A UR5 arm: ``UR5()`` for the defaults, ``UR5(params)`` for any other description."""
 
     def __init__(self, params: UR5Params | None = None) -> None:
+        if params is not None and not isinstance(params, UR5Params):
+            raise InvalidParameterError(f"UR5(params) needs a UR5Params, got {params!r}")
         self.params = UR5Params() if params is None else params
 
     def __repr__(self) -> str:

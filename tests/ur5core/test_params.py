@@ -1,0 +1,172 @@
+"""UR5Params: the defaults are DESIGN.md's table (typed in here from it, not read from the
+code), the object is frozen, every value is overridable and validated, and the variants obey
+the laws of rigid bodies (mass sum, mass-weighted COM, parallel-axis theorem)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import ur5core
+from ur5core import UR5Params
+
+PI = np.pi
+
+# DESIGN.md, "Parameters (UR5Params defaults)".
+TABLE = [
+    # a, d, alpha, mass, com
+    (0.0, 0.089159, PI / 2, 3.7, (0, -0.02561, 0.00193)),
+    (-0.425, 0.0, 0.0, 8.393, (0.2125, 0, 0.11336)),
+    (-0.39225, 0.0, 0.0, 2.33, (0.15, 0, 0.0265)),
+    (0.0, 0.10915, PI / 2, 1.219, (0, -0.0018, 0.01634)),
+    (0.0, 0.09465, -PI / 2, 1.219, (0, 0.0018, 0.01634)),
+    (0.0, 0.0823, 0.0, 0.1879, (0, 0, -0.001159)),
+]
+INERTIA_DIAGONALS = [
+    (0.0149724, 0.0104063, 0.0149724),
+    (0.0151074, 0.1338858, 0.1338858),
+    (0.004095, 0.0312168, 0.0312168),
+    (0.0020139, 0.0021942, 0.0020139),
+    (0.0018310, 0.0021942, 0.0018310),
+    (8.0625e-5, 8.0625e-5, 1.3212e-4),
+]
+
+
+def _about_origin(mass, com, inertia):
+    """Second moment of a body about its frame's origin (parallel-axis theorem)."""
+    c = np.asarray(com, dtype=float)
+    return inertia + mass * (c @ c * np.eye(3) - np.outer(c, c))
+
+
+def test_defaults_are_the_design_table() -> None:
+    p = UR5Params()
+    for i, (a, d, alpha, m, com) in enumerate(TABLE):
+        assert p.a[i] == a and p.d[i] == d and p.alpha[i] == alpha, i
+        assert p.masses[i] == m, i
+        np.testing.assert_array_equal(p.coms[i], com)
+        np.testing.assert_array_equal(p.inertias[i], np.diag(INERTIA_DIAGONALS[i]))
+    np.testing.assert_array_equal(p.theta_offset, 0.0)
+    np.testing.assert_array_equal(p.gravity, [0.0, 0.0, -9.81])
+    np.testing.assert_array_equal(p.q_min, -2 * PI)
+    np.testing.assert_array_equal(p.q_max, 2 * PI)
+    np.testing.assert_array_equal(p.dq_max, 3.15)
+    np.testing.assert_array_equal(p.tau_max, [150, 150, 150, 28, 28, 28])
+    for name in ("friction_viscous", "friction_coulomb", "armature"):
+        np.testing.assert_array_equal(getattr(p, name), 0.0)  # the report has none
+    # The wrist-3 inertia that makes the closed loop stiff (DESIGN.md: about 1.3e-4 kg m^2).
+    assert p.inertias[5, 2, 2] == pytest.approx(1.3e-4, rel=0.02)
+    assert all(getattr(p, f.name).dtype == np.float64 for f in dataclasses.fields(p))
+
+
+def test_frozen_and_read_only() -> None:
+    p = UR5Params()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.masses = np.ones(6)  # type: ignore[misc]
+    with pytest.raises(ValueError, match="read-only"):
+        p.masses[0] = 1.0
+    # Caller's arrays are copied: changing them later does not change the parameters.
+    m = np.full(6, 2.0)
+    q = UR5Params(masses=m)
+    m[0] = 99.0
+    assert q.masses[0] == 2.0
+    assert UR5Params() == UR5Params() and hash(UR5Params()) == hash(UR5Params())
+    assert q != p
+
+
+def test_every_value_is_overridable() -> None:
+    p = UR5Params(d=[0.1, 0, 0, 0.1, 0.1, 0.1], gravity=[0, 0, -1.62])
+    assert p.d[0] == 0.1 and p.gravity[2] == -1.62
+    r = p.replace(tau_max=[10.0] * 6)
+    assert r.tau_max[0] == 10.0 and r.d[0] == 0.1 and p.tau_max[0] == 150.0
+    assert UR5Params.from_dict(r.to_dict()) == r
+    # The gravity vector reaches the dynamics: on the Moon the gravity torque is 1.62 / 9.81.
+    q = np.array([0.3, -1.0, 0.8, 0.2, 0.5, 0.1])
+    moon = ur5core.UR5(UR5Params(gravity=[0, 0, -1.62])).gravity(q)
+    np.testing.assert_allclose(moon, ur5core.UR5().gravity(q) * 1.62 / 9.81, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"a": [0.0] * 5},
+        {"d": [0.0, 0.0, np.nan, 0.0, 0.0, 0.0]},
+        {"alpha": ["x"] * 6},
+        {"masses": [1, 1, 0, 1, 1, 1]},
+        {"masses": [1, 1, 1, 1, 1, np.inf]},
+        {"inertias": np.stack([np.diag([1.0, 1.0, 3.0])] * 6)},  # I1 + I2 < I3
+        {"inertias": np.stack([np.diag([1.0, -1.0, 1.0])] * 6)},
+        {"inertias": np.stack([np.array([[1, 0.5, 0], [0, 1, 0], [0, 0, 1.0]])] * 6)},
+        {"q_min": [0.0] * 6, "q_max": [0.0] * 6},
+        {"dq_max": [0.0] * 6},
+        {"tau_max": [-1.0] * 6},
+        {"friction_viscous": [-0.1] * 6},
+        {"armature": [-0.1] * 6},
+        {"gravity": [0, -9.81]},
+    ],
+)
+def test_bad_values_raise_ur5error(changes) -> None:
+    with pytest.raises(ur5core.UR5Error):
+        UR5Params(**changes)
+    with pytest.raises(ur5core.UR5Error):
+        UR5Params().replace(**changes)
+
+
+def test_bad_variants_and_robots_raise_ur5error() -> None:
+    p = UR5Params()
+    for bad in (
+        lambda: p.replace(mass=[1.0] * 6),  # unknown field (it is "masses")
+        lambda: p.with_payload(-1.0),
+        lambda: p.with_payload(np.nan),
+        lambda: p.with_payload("heavy"),
+        lambda: p.with_payload(None),  # type: ignore[arg-type]
+        lambda: p.with_payload(1.0, com=[0.0, 0.1]),
+        lambda: p.with_payload(1.0, inertia=np.eye(2)),
+        lambda: p.scaled(mass=0.0),
+        lambda: p.scaled(mass=[1.0, 2.0]),
+        lambda: p.scaled(com="abc"),
+        lambda: p.scaled(inertia=np.nan),
+        lambda: ur5core.UR5("ur5"),  # type: ignore[arg-type]
+    ):
+        with pytest.raises(ur5core.UR5Error):
+            bad()
+
+
+def test_payload_merges_as_a_rigid_body() -> None:
+    p = UR5Params()
+    m_p, c_p = 2.5, np.array([0.01, -0.02, 0.07])
+    i_p = np.diag([1e-3, 2e-3, 2.5e-3])
+    q = p.with_payload(m_p, c_p, i_p)
+    m6, c6, i6 = p.masses[5], p.coms[5], p.inertias[5]
+    assert q.masses[5] == pytest.approx(m6 + m_p, rel=1e-15)
+    np.testing.assert_allclose(q.coms[5], (m6 * c6 + m_p * c_p) / (m6 + m_p), atol=1e-15)
+    # The second moment about the flange origin is additive.
+    np.testing.assert_allclose(
+        _about_origin(q.masses[5], q.coms[5], q.inertias[5]),
+        _about_origin(m6, c6, i6) + _about_origin(m_p, c_p, i_p),
+        atol=1e-14,
+    )
+    np.testing.assert_array_equal(q.masses[:5], p.masses[:5])  # other links untouched
+    assert p.with_payload(0.0) == p
+
+
+def test_scaled_multiplies_per_link() -> None:
+    p = UR5Params()
+    f = np.array([1.1, 0.9, 1.0, 1.2, 0.8, 1.05])
+    s = p.scaled(mass=f, com=0.5, inertia=2.0)
+    np.testing.assert_allclose(s.masses, p.masses * f, rtol=1e-15)
+    np.testing.assert_allclose(s.coms, p.coms * 0.5, rtol=1e-15)
+    np.testing.assert_allclose(s.inertias, p.inertias * 2.0, rtol=1e-15)
+    np.testing.assert_array_equal(s.a, p.a)  # geometry untouched
+
+
+def test_robot_object_holds_its_params() -> None:
+    assert ur5core.UR5().params == UR5Params()
+    heavy = UR5Params().with_payload(3.0)
+    robot = ur5core.UR5(heavy)
+    assert robot.params is heavy
+    # The payload's weight reaches the shoulder: at q = 0 the arm is stretched horizontally.
+    q = np.zeros(6)
+    extra = robot.gravity(q)[1] - ur5core.UR5().gravity(q)[1]
+    assert abs(extra) > 3.0 * 9.81 * 0.8  # lever arm a2 + a3 = 0.817 m
