@@ -123,3 +123,18 @@ def test_bad_input(robot) -> None:
         robot.singularity([np.nan] * 6)
     with pytest.raises(ur5core.InvalidParameterError):
         robot.singularity(np.zeros(6), wrist_threshold=-1.0)
+
+
+def test_branch_index_is_designs_sign_code(robot, rng) -> None:
+    """branch(q) = 4 [shoulder < 0] + 2 [s5 < 0] + [s3 < 0], the factors written out from
+    DESIGN.md's det J with its DH numbers (a2, a3, d5 typed in, not read from the code)."""
+    a2, a3, d5 = -0.425, -0.39225, 0.09465
+    q = rng.uniform(-2 * np.pi, 2 * np.pi, size=(20_000, 6))
+    q2, q3, q4, q5 = q[:, 1], q[:, 2], q[:, 3], q[:, 4]
+    shoulder = a2 * np.cos(q2) + a3 * np.cos(q2 + q3) + d5 * np.sin(q2 + q3 + q4)
+    expected = 4 * (shoulder < 0) + 2 * (np.sin(q5) < 0) + (np.sin(q3) < 0)
+    np.testing.assert_array_equal(robot.branch(q), expected)
+    np.testing.assert_allclose(robot.singularity(q).shoulder, shoulder, atol=1e-12)
+    # And det J is the product of the factors (section 2.4), against numpy.
+    det = np.sin(q3) * np.sin(q5) * a2 * a3 * shoulder
+    np.testing.assert_allclose(np.linalg.det(robot.jacobian(q[:500])), det[:500], atol=1e-14)

@@ -125,6 +125,15 @@ def test_cartesian_dls_reaches_its_target(robot) -> None:
     d = res.position_desired - T0[:3, 3]
     seg = (goal - T0[:3, 3]) / np.linalg.norm(goal - T0[:3, 3])
     np.testing.assert_allclose(np.linalg.norm(np.cross(d, seg), axis=1), 0.0, atol=1e-12)
+    # ...timed by the cubic s = 3 tau^2 - 2 tau^3 over the 2 s, then held at the goal.
+    tau = np.clip(res.t / 2.0, 0.0, 1.0)
+    expected = T0[:3, 3] + np.outer(3 * tau**2 - 2 * tau**3, goal - T0[:3, 3])
+    np.testing.assert_allclose(res.position_desired, expected, atol=1e-12)
+    # The recorded position and error are those of FK of the recorded q.
+    np.testing.assert_allclose(res.position, robot.fk(res.q)[:, :3, 3], atol=1e-12)
+    np.testing.assert_allclose(
+        res.position_error, np.linalg.norm(expected - res.position, axis=1), atol=1e-12
+    )
     # The commanded velocities integrate to the joint motion.
     np.testing.assert_allclose(
         np.diff(res.q, axis=0), res.dq[:-1] * np.diff(res.t)[:, None], atol=1e-15
