@@ -7,8 +7,10 @@ NGINX    ?= /usr/sbin/nginx
 
 .PHONY: run test lint bench reproduce clean chromium nginx
 
+# A failed `venv` (Debian without python3-venv) leaves a half-made .venv: remove it, so the
+# next run retries and shows the same cause instead of "No module named pip".
 $(BIN)/python:
-	$(PYTHON) -m venv $(VENV)
+	$(PYTHON) -m venv $(VENV) || { rm -rf $(VENV); exit 1; }
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # One stamp per install flavour; re-installs when pyproject.toml changes.

@@ -1,0 +1,133 @@
+"""The README's two commands from a user's point of view, on a copy of the Makefile.
+
+The tools the Makefile calls (.venv/bin/python, ur5, ruff, mypy, hadolint, and ``id``) are
+stand-ins that log their arguments, so the Makefile's own logic is what is tested: when it
+installs, what it runs, what it exits with, and what it says when something is missing.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+LOGGING_TOOL = """#!/bin/sh
+echo "$(basename "$0") $*" >> "{log}"
+case "$*" in *pytest*) exit "${{FAKE_PYTEST_RC:-0}}";; esac
+exit 0
+"""
+
+
+@pytest.fixture
+def project(tmp_path: Path) -> Path:
+    """A project directory with the Makefile, pyproject.toml and a stand-in .venv."""
+    for name in ("Makefile", "pyproject.toml"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    (tmp_path / "Dockerfile").write_text("FROM scratch\n")
+    bin_dir = tmp_path / ".venv" / "bin"
+    bin_dir.mkdir(parents=True)
+    for tool in ("python", "ur5", "ruff", "mypy", "hadolint"):
+        path = bin_dir / tool
+        path.write_text(LOGGING_TOOL.format(log=tmp_path / "calls.log"))
+        path.chmod(0o755)
+    # A non-root user whatever runs the tests (the root branch would call apt-get).
+    fake = tmp_path / "fakebin"
+    fake.mkdir()
+    (fake / "id").write_text("#!/bin/sh\necho 1000\n")
+    (fake / "id").chmod(0o755)
+    return tmp_path
+
+
+def make(project: Path, *args: str, **env: str) -> subprocess.CompletedProcess[str]:
+    environ = {
+        **os.environ,
+        "PATH": f"{project / 'fakebin'}:{os.environ['PATH']}",
+        "CHROMIUM": "/bin/sh",  # present: the tests below say when they want it missing
+        "NGINX": "/bin/sh",
+        **env,
+    }
+    environ.pop("MAKEFLAGS", None)
+    return subprocess.run(
+        ["make", "--no-print-directory", *args],
+        cwd=project,
+        env=environ,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
+def calls(project: Path) -> list[str]:
+    log = project / "calls.log"
+    lines = log.read_text().splitlines() if log.exists() else []
+    log.unlink(missing_ok=True)
+    return lines
+
+
+def installs(lines: list[str]) -> list[str]:
+    return [line for line in lines if "pip install" in line]
+
+
+def test_run_installs_once_and_again_after_pyproject_changes(project: Path) -> None:
+    assert make(project, "run").returncode == 0
+    first = calls(project)
+    assert installs(first) == ["python -m pip install --quiet -e ."] and "ur5 serve" in first
+    assert make(project, "run").returncode == 0
+    second = calls(project)
+    assert installs(second) == [] and second == ["ur5 serve"]
+    time.sleep(1.1)  # mtime resolution of some file systems
+    (project / "pyproject.toml").touch()
+    assert make(project, "run").returncode == 0
+    assert installs(calls(project)) == ["python -m pip install --quiet -e ."]
+
+
+def test_test_runs_lint_then_pytest_and_fails_with_a_failing_test(project: Path) -> None:
+    passing = make(project, "test")
+    assert passing.returncode == 0, passing.stderr
+    lines = calls(project)
+    assert installs(lines) == ["python -m pip install --quiet -e .[test]"]
+    assert lines[1:] == [
+        "ruff check .",
+        "ruff format --check .",
+        "mypy ",
+        "hadolint Dockerfile",
+        "python -m pytest",
+    ]
+    failing = make(project, "test", FAKE_PYTEST_RC="1")
+    assert failing.returncode != 0
+    assert installs(calls(project)) == []  # the test extras were already installed
+
+
+@pytest.mark.parametrize(
+    ("variable", "words"),
+    [("CHROMIUM", ["chromium", "apt-get install"]), ("NGINX", ["nginx", "apt-get install"])],
+)
+def test_missing_browser_or_proxy_without_root_says_how_to_get_it(
+    project: Path, variable: str, words: list[str]
+) -> None:
+    result = make(project, "test", **{variable: str(project / "missing")})
+    assert result.returncode != 0
+    assert all(w in result.stdout for w in words), result.stdout
+    assert "python -m pytest" not in calls(project)
+
+
+def test_a_failed_venv_is_removed_so_the_next_run_shows_the_cause(project: Path) -> None:
+    shutil.rmtree(project / ".venv")
+    # Like Debian's python3 without python3-venv: it creates the interpreter, then fails.
+    broken = project / "fakebin" / "python3-broken"
+    broken.write_text(
+        "#!/bin/sh\nmkdir -p .venv/bin && cp /bin/true .venv/bin/python\n"
+        "echo 'ensurepip is not available' >&2\nexit 1\n"
+    )
+    broken.chmod(0o755)
+    for _ in range(2):
+        result = make(project, "run", PYTHON=str(broken))
+        assert result.returncode != 0 and "ensurepip is not available" in result.stderr
+        assert not (project / ".venv").exists()
