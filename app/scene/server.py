@@ -36,6 +36,7 @@ log = logging.getLogger("ur5studio.scene")
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 PLAYBACK_HZ = 30.0
+MIN_BAR = 8.0  # [%] shortest singularity bar: a red sliver, never an empty bar
 _LEVEL_WORD = {Level.OK: "ok", Level.CAUTION: "**caution**", Level.DANGER: "**SINGULAR**"}
 _LEVEL_BAR = {Level.OK: "green", Level.CAUTION: "orange", Level.DANGER: "red"}
 _FACTOR_TEXT = {
@@ -181,6 +182,7 @@ class SceneServer:
             self._load_clip(clip)
             self.playing = True
             self._sync_playback_gui()
+            self._lock_sliders()
         return self.snapshot()
 
     # -- interactive gestures --------------------------------------------------------------
@@ -380,6 +382,7 @@ class SceneServer:
                 self.playing = not self.playing
                 if self.mode != "playback":
                     self._load_clip(self.clip)
+                self._lock_sliders()
 
         @self.time_slider.on_update
         def _(_e: Any) -> None:
@@ -498,6 +501,11 @@ class SceneServer:
         self.pb_md.content = f"Run `{clip.run_id}` ({clip.title}), {clip.duration:.2f} s; " + (
             "ghost: desired pose." if clip.q_desired is not None else "no desired pose."
         )
+        # The IK panel's target and branch count are the interactive robot's: say what is shown.
+        self.ik_status.content = (
+            f"**Playing run `{clip.run_id}`** ({clip.title}): see *Playback* below. "
+            "Pause to take over with the joint sliders, or press *Back to interactive*."
+        )
         self._draw_playback()
 
     def _leave_playback(self) -> None:
@@ -505,11 +513,21 @@ class SceneServer:
             return
         self.mode = "interactive"
         self.playing = False
+        self._lock_sliders()
         self.gizmo.visible = True
         self.target_point.visible = False
         if self.trail is not None:
             self.trail.remove()
             self.trail = None
+
+    def _lock_sliders(self) -> None:
+        """The joint sliders follow a playing run and cannot be typed into (the replay would
+        overwrite the box 30 times a second); paused, they show the replayed pose and touching
+        one takes over from there."""
+        locked = self.mode == "playback" and self.playing
+        for slider in self.sliders:
+            if slider.disabled != locked:
+                slider.disabled = locked
 
     def _sync_playback_gui(self) -> None:
         self._syncing = True
@@ -563,6 +581,7 @@ class SceneServer:
                     else:
                         self.play_time = float(clip.t[-1])
                         self.playing = False
+                        self._lock_sliders()
                 try:
                     with self.server.atomic():
                         self._draw_playback()
@@ -628,9 +647,11 @@ class SceneServer:
 
     def _panel_singularity(self, sing: Any, levels: Any) -> None:
         """det J, manipulability, and per factor its distance and a bar coloured by level."""
+        det = float(sing.det) + 0.0  # + 0.0: no "-0.00e+00" at a singularity
+        if abs(det) < 5e-15:
+            det = 0.0
         self.sing_md.content = (
-            f"det J = **{float(sing.det):+.2e}**  \n"
-            f"manipulability = **{float(sing.manipulability):.4f}**"
+            f"det J = **{det:+.2e}** m³  \nmanipulability = **{float(sing.manipulability):.4f}**"
         )
         for name, lvl in levels.items():
             d = float(getattr(sing, name))
@@ -639,7 +660,9 @@ class SceneServer:
             text = f"{_FACTOR_TEXT[name]}: {shown} — {_LEVEL_WORD[lvl]}"
             self.factor_md[name].content = text
             bar = self.factor_bar[name]
-            bar.value = float(min(100.0, 100.0 * abs(d) / (2.0 * caution)))
+            # The bar's length is the distance (full: far from it); at a singularity it keeps
+            # a sliver, so that its red stays visible where the warning matters most.
+            bar.value = float(min(100.0, max(MIN_BAR, 100.0 * abs(d) / (2.0 * caution))))
             bar.color = _LEVEL_BAR[lvl]
 
     def _overlays(self, frames: NDArray[np.float64], q: NDArray[np.float64]) -> None:

@@ -107,6 +107,10 @@ def test_scene_replays_a_run_started_over_rest(app_client, robot) -> None:
     assert r.json()["mode"] == "playback" and pb["run_id"] == rid and pb["playing"] is True
 
     scene = app.state.scene
+    # While it plays, the panel says so (not the interactive target's IK), and the joint
+    # boxes follow the replay without taking keystrokes the next frame would overwrite.
+    assert rid in scene.ik_status.content and "Playing" in scene.ik_status.content
+    assert all(sl.disabled for sl in scene.sliders)
     data = app.state.runs.data(rid)
     with scene._lock:  # noqa: SLF001 - look at what the scene draws at a chosen time
         scene.playing = False
@@ -125,9 +129,11 @@ def test_scene_replays_a_run_started_over_rest(app_client, robot) -> None:
     np.testing.assert_allclose(ghost_flange, robot.fk(qd)[:3, 3], atol=1e-5)
     assert np.asarray(scene.drawing.ghosts[6].batched_scales).tolist().count(1.0) == 1
 
-    # Any gesture goes back to the interactive robot.
+    # Any gesture goes back to the interactive robot, whose sliders take input again.
     scene.set_joints(np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.0]))
     assert client.get("/api/scene").json()["state"]["mode"] == "interactive"
+    assert not any(sl.disabled for sl in scene.sliders)
+    assert "Reachable on" in scene.ik_status.content
 
 
 def test_scene_run_button_launches_through_the_run_service(app_client) -> None:

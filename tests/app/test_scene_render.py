@@ -115,6 +115,13 @@ def test_links_are_tinted_as_a_singularity_nears(scene) -> None:
             assert tuple(handle.color) == expected
     assert scene.factor_bar["wrist"].color == "red"
     assert scene.factor_bar["shoulder"].color == "green"
+    # Exactly singular (q5 = 0: axes 4 and 6 aligned): the red bar is still there to see,
+    # and det J reads zero, not "-0.00e+00".
+    scene.set_joints(np.array([0.3, -1.2, 1.4, -0.5, 0.0, 0.2]))
+    assert scene.factor_bar["wrist"].color == "red"
+    assert 0 < scene.factor_bar["wrist"].value < scene.factor_bar["shoulder"].value
+    assert "det J = **+0.00e+00**" in scene.sing_md.content
+    assert "SINGULAR" in scene.factor_md["wrist"].content
     scene.set_joints(np.array([0.3, -1.2, 1.4, -0.5, 1.1, 0.2]))
     for parts in scene.drawing.parts:
         for handle, base in parts:
