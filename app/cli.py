@@ -9,6 +9,8 @@ import os
 import socket
 import sys
 
+from pydantic import ValidationError
+
 from .config import get_settings
 from .logging import log_config
 
@@ -25,7 +27,13 @@ def _serve(args: argparse.Namespace) -> int:
     if args.scene_port is not None:
         os.environ["UR5_SCENE_PORT"] = str(args.scene_port)
     get_settings.cache_clear()
-    settings = get_settings()
+    try:
+        settings = get_settings()
+    except ValidationError as exc:  # a bad UR5_* value or option: say which, no traceback
+        for err in exc.errors():
+            name = "UR5_" + "_".join(str(part) for part in err["loc"]).upper()
+            sys.stderr.write(f"ur5 serve: {name}={err.get('input')!r}: {err['msg']}\n")
+        return 2
 
     from .main import create_app
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from app.cli import main
+from app.config import get_settings
 from ur5core import scenarios
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,3 +69,31 @@ def test_reproduce_writes_every_experiment_like_the_committed_report(
     assert _rows(committed) == _rows(text)
     assert _headings(committed) == _headings(text)
     assert "Warning" not in text  # every scenario meets the 1e-6 rad accuracy requirement
+
+
+@pytest.mark.parametrize(
+    ("argv", "env", "named"),
+    [
+        (["serve", "--port", "99999"], {}, "UR5_PORT='99999'"),
+        (["serve"], {"UR5_SCENE_PORT": "-1"}, "UR5_SCENE_PORT='-1'"),
+        (["serve"], {"UR5_LOG_LEVEL": "loud"}, "UR5_LOG_LEVEL='loud'"),
+    ],
+)
+def test_serve_with_a_bad_setting_says_which_and_exits_2(
+    argv: list[str],
+    env: dict[str, str],
+    named: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    for key in ("UR5_PORT", "UR5_SCENE_PORT", "UR5_HOST", "UR5_LOG_LEVEL"):
+        monkeypatch.setenv(key, "")  # recorded, so undone afterwards: even what serve sets
+        monkeypatch.delenv(key)
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    try:
+        assert main(argv) == 2
+    finally:
+        get_settings.cache_clear()
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
