@@ -42,7 +42,7 @@ def _equilibrium(residual: Callable[[F64], F64], q0: F64) -> F64:
 
 
 def report(progress: Callable[[str], None] | None = None) -> str:
-    """The Markdown reproduction report (runs every scenario; about a minute)."""
+    """The Markdown reproduction report (every scenario, again at tighter tolerances; seconds)."""
     say = progress or (lambda s: None)
     robot = UR5()
     qd = np.array(controllers.describe("pd").defaults()["qd"])
