@@ -7,12 +7,13 @@ runs execute in worker processes, never on the event loop.
 from __future__ import annotations
 
 import io
-from collections.abc import AsyncIterator
+import json
+from collections.abc import AsyncIterator, Iterator
 from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Depends, Header, Path, Query, Response
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from ..deps import RequireToken, RunsDep
@@ -86,11 +87,34 @@ def _arrays(run_id: str, runs: Any) -> dict[str, np.ndarray]:
 
 @router.get("/{run_id}/data")
 @router.get("/{run_id}/data.json", include_in_schema=False)
-def run_data(run_id: ExistingRun, runs: RunsDep) -> JSONResponse:
+def run_data(run_id: ExistingRun, runs: RunsDep) -> StreamingResponse:
     """Every signal as JSON arrays: ``t`` (N,), ``q``, ``dq``, ``tau``, ``qd``, ``dqd``, ``e``
     (N, 6), ``p``, ``p_d`` (N, 3), ... (the samples so far while the run is in flight)."""
     arrays = _arrays(run_id, runs)
-    return JSONResponse({n: nested(a) for n, a in arrays.items()})
+    return StreamingResponse(_json_chunks(arrays), media_type="application/json")
+
+
+def _json_chunks(arrays: dict[str, np.ndarray], rows: int = 2000) -> Iterator[bytes]:
+    """The JSON object ``{name: nested(array)}`` in pieces of ``rows`` samples.
+
+    A long run is about 100 MB of JSON: encoding it in one ``json.dumps`` call would hold the
+    GIL for seconds and stall every other request; pieces let the event loop serve them.
+    """
+
+    def dumps(value: Any) -> str:
+        return json.dumps(value, separators=(",", ":"), allow_nan=False)
+
+    yield b"{"
+    for k, (name, a) in enumerate(arrays.items()):
+        head = ("," if k else "") + dumps(name) + ":"
+        if a.ndim == 0:
+            yield (head + dumps(nested(a))).encode()
+            continue
+        yield (head + "[").encode()
+        for i in range(0, len(a), rows):
+            yield (("," if i else "") + dumps(nested(a[i : i + rows]))[1:-1]).encode()
+        yield b"]"
+    yield b"}"
 
 
 def csv_columns(name: str, a: np.ndarray) -> list[str]:

@@ -329,3 +329,24 @@ def test_a_client_joining_mid_run_gets_the_missed_events_then_the_live_rest(runs
     stored = c.get(f"/api/runs/{run_id}/data").json()
     np.testing.assert_array_equal(streamed["q"], as_float(stored["q"]))
     assert len(streamed["t"]) == 3001
+
+
+def test_run_data_json_is_streamed_in_pieces_that_parse_to_the_arrays() -> None:
+    """/data is sent in pieces (a long run is ~100 MB of JSON); together they are the object
+    of every signal, NaN as null, whatever the piece size."""
+    from app.api.runs import _json_chunks
+
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(7, 6))
+    q[3, 2] = np.nan
+    arrays = {"t": np.arange(7) * 0.1, "q": q, "M": rng.normal(size=(7, 2, 2)), "x": np.zeros(0)}
+    for rows in (1, 3, 7, 100):
+        pieces = list(_json_chunks(arrays, rows=rows))
+        assert len(pieces) > 4
+        got = json.loads(b"".join(pieces))
+        assert list(got) == ["t", "q", "M", "x"]
+        np.testing.assert_array_equal(got["t"], arrays["t"])
+        assert got["q"][3][2] is None
+        np.testing.assert_array_equal(np.array(got["q"], dtype=float), q)
+        np.testing.assert_array_equal(got["M"], arrays["M"])
+        assert got["x"] == []
