@@ -76,6 +76,10 @@ class QueueFullError(RuntimeError):
         self.retry_after = retry_after
 
 
+#: FastAPI's 400 detail when reading the body fails with anything but a JSON syntax error.
+_FASTAPI_BODY_PARSE_ERROR = "There was an error parsing the body"
+
+
 def _jsonable_errors(errors: Sequence[dict[str, object]]) -> list[dict[str, object]]:
     # Pydantic puts the raw input and exception objects in "input"/"ctx"; keep them short and
     # JSON-safe (a NaN input would otherwise break the JSON encoder).
@@ -122,6 +126,14 @@ def install_exception_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 400 and exc.detail == _FASTAPI_BODY_PARSE_ERROR:
+            # A body the JSON decoder gives up on (e.g. nested too deep) is malformed JSON,
+            # answered like any other: 422 with loc ["body"].
+            msg = "JSON could not be parsed (nested too deep or not decodable)"
+            return JSONResponse(
+                {"detail": [{"loc": ["body"], "msg": msg, "type": "json_invalid"}]},
+                status_code=422,
+            )
         return JSONResponse(
             {"detail": exc.detail}, status_code=exc.status_code, headers=exc.headers
         )

@@ -106,6 +106,11 @@ def test_422_names_the_field(raw_client) -> None:
     )
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "dq", 2]
+    # JSON the decoder gives up on (nested too deep, not UTF-8): 422 naming the body too
+    for body in (b'{"q": ' + b"[" * 100_000 + b"]" * 100_000 + b"}", b'{"q": "\xff\xfe"}'):
+        r = raw_client.post("/api/fk", content=body, headers={"Content-Type": "application/json"})
+        assert r.status_code == 422, r.text
+        assert r.json()["detail"][0]["loc"][0] == "body"
     # wrong types are not coerced: a boolean or a numeric string is no joint angle
     for item in (True, "0.5"):
         r = raw_client.post("/api/fk", json={"q": [item] + [0.0] * 5})
