@@ -32,7 +32,13 @@ from .errors import ShapeError
 from .kinematics import jacobian
 from .params import UR5Params
 
-__all__ = ["Singularity", "det_closed_form", "singularity"]
+__all__ = [
+    "Singularity",
+    "VelocityEllipsoid",
+    "det_closed_form",
+    "singularity",
+    "velocity_ellipsoid",
+]
 
 SHOULDER_THRESHOLD = 0.02
 ELBOW_THRESHOLD = 0.02
@@ -147,3 +153,31 @@ def singularity(
         near_wrist=np.asarray(near_w),
         near=np.asarray(near_s | near_e | near_w),
     )
+
+
+@dataclass(frozen=True)
+class VelocityEllipsoid:
+    """Manipulability ellipsoid of the flange's linear velocity, ``{J_v dq : |dq| <= 1}``.
+
+    Attributes:
+        semi_axes: (..., 3) semi-axis lengths, ascending [m/s per rad/s]; the singular values
+            of the linear-velocity rows ``J_v`` of the geometric Jacobian.
+        axes: (..., 3, 3) rotation ``R_base_ellipsoid`` (det +1) whose columns are the
+            principal directions, in the base frame, in the order of ``semi_axes``.
+    """
+
+    semi_axes: NDArray[np.float64]
+    axes: NDArray[np.float64]
+
+
+def velocity_ellipsoid(params: UR5Params, q: ArrayLike) -> VelocityEllipsoid:
+    """The linear-velocity manipulability ellipsoid (Yoshikawa) of configurations ``q``.
+
+    Args:
+        q: (..., 6) joint angles [rad].
+    """
+    q = as_joints(q)
+    Jv = jacobian(params, q)[..., :3, :]
+    w, V = np.linalg.eigh(Jv @ np.swapaxes(Jv, -1, -2))
+    V[..., :, 0] *= np.sign(np.linalg.det(V))[..., None]  # a rotation, not a reflection
+    return VelocityEllipsoid(semi_axes=np.sqrt(np.maximum(w, 0.0)), axes=V)

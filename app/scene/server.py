@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import ur5core
+from ur5core.singularity import velocity_ellipsoid
 
 from .playback import Clip, PlaybackError, clip_from_run
 from .render import DESIRED_COLOR, LEVEL_COLORS, RobotDrawing, matrix_to_wxyz
@@ -672,13 +673,10 @@ class SceneServer:
         if show_locus:
             self.wrist_centre.position = frames[5, :3, 3]
         if self.ellipsoid_cb.value:
-            # Linear-velocity manipulability ellipsoid: axes sqrt(eig(Jv Jv^T)) per rad/s.
-            Jv = self.robot.jacobian(q)[:3]
-            w, V = np.linalg.eigh(Jv @ Jv.T)
-            if np.linalg.det(V) < 0:
-                V[:, 0] = -V[:, 0]
-            self.ellipsoid.scale = tuple(0.25 * np.sqrt(np.maximum(w, 1e-8)))
-            self.ellipsoid.wxyz = matrix_to_wxyz(V)
+            # Linear-velocity manipulability ellipsoid, drawn at 0.25 m per (m/s per rad/s).
+            ell = velocity_ellipsoid(self.robot.params, q)
+            self.ellipsoid.scale = tuple(0.25 * np.maximum(ell.semi_axes, 1e-4))
+            self.ellipsoid.wxyz = matrix_to_wxyz(ell.axes)
             self.ellipsoid.position = frames[6, :3, 3]
             self.ellipsoid.visible = True
         else:

@@ -138,3 +138,24 @@ def test_branch_index_is_designs_sign_code(robot, rng) -> None:
     # And det J is the product of the factors (section 2.4), against numpy.
     det = np.sin(q3) * np.sin(q5) * a2 * a3 * shoulder
     np.testing.assert_allclose(np.linalg.det(robot.jacobian(q[:500])), det[:500], atol=1e-14)
+
+
+def test_velocity_ellipsoid_is_the_svd_of_the_linear_jacobian(robot, rng) -> None:
+    from ur5core.singularity import velocity_ellipsoid
+
+    q = rng.uniform(-np.pi, np.pi, size=(4, 50, 6))
+    ell = velocity_ellipsoid(robot.params, q)
+    assert ell.semi_axes.shape == (4, 50, 3) and ell.axes.shape == (4, 50, 3, 3)
+    Jv = robot.jacobian(q)[..., :3, :]
+    U, sv, _ = np.linalg.svd(Jv)
+    np.testing.assert_allclose(ell.semi_axes, sv[..., ::-1], rtol=1e-7, atol=1e-12)
+    R = ell.axes
+    np.testing.assert_allclose(
+        R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12
+    )
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+    # each axis is a left singular vector of J_v: J_v J_v^T r_k = s_k^2 r_k
+    JJt = Jv @ np.swapaxes(Jv, -1, -2)
+    np.testing.assert_allclose(JJt @ R, R * ell.semi_axes[..., None, :] ** 2, atol=1e-10)
+    with pytest.raises(ur5core.ShapeError):
+        velocity_ellipsoid(robot.params, np.zeros(5))
