@@ -5,12 +5,16 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..deps import RequireToken
 
 router = APIRouter(prefix="/api/scene", tags=["scene"])
 
 
 class PlaybackRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
     run_id: str = Field(..., min_length=1, max_length=64, description="A stored run's id.")
 
 
@@ -36,11 +40,12 @@ def scene_info(request: Request) -> dict[str, object]:
     }
 
 
-@router.post("/playback")
+@router.post("/playback", dependencies=[RequireToken])
 def scene_playback(body: PlaybackRequest, request: Request) -> dict[str, object]:
     """Replay stored run ``run_id`` in the scene (every connected tab sees it).
 
-    404 if no such run, 409 if the scene is off or the run has no data yet.
+    404 if no such run, 409 if the scene is off or the run has no data yet. It changes what
+    every tab sees, so with ``UR5_API_TOKEN`` set it needs the token, like creating a run.
     """
     from ..scene.playback import PlaybackError
 
