@@ -41,8 +41,53 @@ async function errorFrom(response, what) {
   return new ApiError(`${what} failed (${response.status} ${text}).`, response.status);
 }
 
+const TOKEN_KEY = "ur5studio.apiToken";
+
+/** The API token of this tab (set when the server asked for one), or null. */
+export function apiToken() {
+  try {
+    return sessionStorage.getItem(TOKEN_KEY);
+  } catch {
+    return null;
+  }
+}
+
+function rememberToken(token) {
+  try {
+    if (token) sessionStorage.setItem(TOKEN_KEY, token);
+    else sessionStorage.removeItem(TOKEN_KEY);
+  } catch {
+    /* storage disabled: the token lasts for this request only */
+  }
+}
+
+function askForToken(status) {
+  const why =
+    status === 403
+      ? "The API token was not accepted. Enter the server's API token (UR5_API_TOKEN):"
+      : "This server protects creating and deleting runs with an API token (UR5_API_TOKEN). Enter it:";
+  const token = window.prompt(why, "");
+  return token && token.trim() ? token.trim() : null;
+}
+
+async function send(method, url, body, label, token) {
+  const headers = body === undefined ? {} : { "Content-Type": "application/json" };
+  if (token) headers.Authorization = `Bearer ${token}`;
+  try {
+    return await fetch(url, {
+      method,
+      headers,
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
+  } catch (err) {
+    throw new ApiError(`${label}: the server did not answer (${err.message || "network error"}).`, 0);
+  }
+}
+
 /**
- * JSON request to the API.
+ * JSON request to the API. When the server answers 401/403 (UR5_API_TOKEN is set), the user
+ * is asked for the token once; it is kept for this tab (sessionStorage) and sent as a Bearer
+ * token from then on.
  * @param {string} method
  * @param {string} url
  * @param {object|undefined} body
@@ -50,15 +95,15 @@ async function errorFrom(response, what) {
  */
 export async function request(method, url, body, what) {
   const label = what || `${method} ${url}`;
-  let response;
-  try {
-    response = await fetch(url, {
-      method,
-      headers: body === undefined ? {} : { "Content-Type": "application/json" },
-      body: body === undefined ? undefined : JSON.stringify(body),
-    });
-  } catch (err) {
-    throw new ApiError(`${label}: the server did not answer (${err.message || "network error"}).`, 0);
+  let token = apiToken();
+  let response = await send(method, url, body, label, token);
+  if ((response.status === 401 || response.status === 403) && method !== "GET") {
+    const entered = askForToken(response.status);
+    if (entered) {
+      token = entered;
+      response = await send(method, url, body, label, token);
+      rememberToken(response.status === 401 || response.status === 403 ? null : token);
+    }
   }
   if (!response.ok) throw await errorFrom(response, label);
   if (response.status === 204) return null;
