@@ -523,9 +523,12 @@ function emptyData() {
 }
 
 function plotKinds(run) {
-  const kinds = ["joints", "errors", "torques"];
   const c = state.controllers.find((x) => x.id === run.controller);
   const cart = (c && familyOf(c) === "cartesian") || (run.data.p && run.data.p.length && run.data.p_d && run.data.p_d.length);
+  // A Cartesian run has no joint set-point, hence no joint errors (its e is all null): no
+  // empty "Errors" panel then; its error is on the "Task space" tab.
+  const jointErrors = !cart || (run.data.e || []).some((row) => row && row.some(Number.isFinite));
+  const kinds = jointErrors ? ["joints", "errors", "torques"] : ["joints", "torques"];
   if (cart) kinds.push("task");
   return kinds;
 }
@@ -832,8 +835,13 @@ function metricLabel(k) {
   return [k.replace(/_/g, " ").replace(/^./, (c) => c.toUpperCase()), unit];
 }
 
-function fmtMetric(v) {
+function fmtMetric(v, digits) {
   if (v === null || v === undefined) return "—";
+  if (typeof v === "number" && digits && Number.isFinite(v) && v !== 0) {
+    // Four significant digits keep the six joint columns readable; the title has them all.
+    const a = Math.abs(v);
+    return a >= 1e5 || a < 1e-3 ? v.toExponential(digits - 1).replace(/\.?0+e/, "e") : String(Number(v.toPrecision(digits)));
+  }
   if (typeof v === "number") return Number.isFinite(v) ? fmtNum(v) : "not reached";
   if (typeof v === "boolean") return v ? "yes" : "no";
   return String(v);
@@ -860,7 +868,7 @@ function renderMetrics(root, info) {
         const [label, unit] = metricLabel(k);
         body.append(el("tr", { "data-metric": k },
           el("th", { scope: "row", text: `${label}${unit ? ` [${unit}]` : ""}` }),
-          ...m[k].map((v) => el("td", { class: "num", text: v === null && /settling/.test(k) ? "not settled" : fmtMetric(v) }))));
+          ...m[k].map((v) => el("td", { class: "num", title: typeof v === "number" ? String(v) : "", text: v === null && /settling/.test(k) ? "not settled" : fmtMetric(v, 4) }))));
       }
       root.append(el("div", { class: "table-wrap" }, el("table", { class: "data metrics-table" }, el("thead", {}, head), body)));
     }
@@ -1020,10 +1028,16 @@ function fmtDate(v) {
 function finalErrorSummary(info) {
   const m = info?.metrics;
   if (!m) return null;
-  if (typeof m.max_final_error === "number") return m.max_final_error;
-  const v = m.final_error ?? m.task_final_error;
-  if (Array.isArray(v)) return Math.max(...v.filter(Number.isFinite).map(Math.abs));
-  return typeof v === "number" ? v : null;
+  // [value, unit]: the joint-space error [rad] or, for Cartesian runs, the task-space one [m].
+  if (typeof m.max_final_error === "number") return [m.max_final_error, "rad"];
+  const joint = m.final_error !== null && m.final_error !== undefined;
+  const v = joint ? m.final_error : m.task_final_error;
+  const u = joint ? "rad" : "m";
+  if (Array.isArray(v)) {
+    const finite = v.filter(Number.isFinite).map(Math.abs);
+    return finite.length ? [Math.max(...finite), u] : null;
+  }
+  return typeof v === "number" ? [v, u] : null;
 }
 
 let runsSeq = 0;
@@ -1119,7 +1133,7 @@ function runRow(r) {
     el("td", {}, el("span", { class: `chip ${r.status}`, text: r.status + (LIVE.has(r.status) && r.progress !== undefined ? ` ${Math.round(100 * r.progress)} %` : "") })),
     el("td", { class: "small", text: fmtDate(r.created_at ?? r.created) }),
     el("td", { class: "num", text: runDuration(r) ? `${fmtNum(runDuration(r))} s` : "—" }),
-    el("td", { class: "num", text: fe === null ? "—" : fmtNum(fe) }),
+    el("td", { class: "num", "data-final-error": fe === null ? "" : fe[1], text: fe === null ? "—" : `${fmtNum(fe[0])} ${fe[1]}` }),
     el("td", {}, el("div", { class: "row-actions" }, open, ...(finished ? [csv, json] : []), del)),
   );
   return tr;
@@ -1151,7 +1165,10 @@ async function overlay() {
     }
     const s = overlaySeries(signal, joint, d);
     unit = s.unit;
-    const name = state.selected.get(id) || `#${shortId(id)}`;
+    const label = state.selected.get(id) || `#${shortId(id)}`;
+    // A run without this signal (a Cartesian run has no joint set-point) says so in the
+    // legend rather than listing a trace with nothing drawn.
+    const name = s.y.some(Number.isFinite) ? label : `${label} (no data for this signal)`;
     traces.push({ x: s.t, y: s.y, name, mode: "lines", line: { color: RUN_COLORS[i % RUN_COLORS.length], width: 1.8 } });
     rows.push([name, info]);
   }
@@ -1309,7 +1326,7 @@ async function computeFk() {
 }
 
 function angleText(v) {
-  return unit() === "deg" ? `${(v / DEG).toFixed(1)}°` : v.toFixed(3);
+  return unit() === "deg" ? (v / DEG).toFixed(1) : v.toFixed(3); // the column header has the unit
 }
 
 async function solveIk() {
@@ -1421,7 +1438,7 @@ async function singularityReport(q) {
     el("dt", { text: "condition number of J" }), el("dd", { text: num(s.condition) })));
   const nearList = factors.filter(([k]) => nearOf(k)).map(([, name]) => name.toLowerCase());
   if (nearList.length || s.near === true) {
-    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near a ${nearList.join(" and ") || ""} singularity: the arm loses a direction of motion and joint velocities grow without bound along it.` }));
+    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near ${/^[aeiou]/.test(nearList[0] || "") ? "an" : "a"} ${nearList.join(" and ") || ""} singularity: the arm loses a direction of motion and joint velocities grow without bound along it.` }));
   } else {
     out.append(el("div", { class: "callout ok", "data-sing": "regular", text: "Regular configuration: no singularity nearby." }));
   }

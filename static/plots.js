@@ -1,7 +1,7 @@
 // Plotly figures of a run: built once from what is known, then extended as samples stream in.
 
 export const JOINT_COLORS = ["#0f6b78", "#1d5fb8", "#7b4fb3", "#c2571a", "#5c8a1e", "#b3261e"];
-export const RUN_COLORS = ["#0f6b78", "#c2571a", "#1d5fb8", "#7b4fb3", "#5c8a1e", "#b3261e", "#8a6d00", "#444c56"];
+export const RUN_COLORS = ["#0f6b78", "#c2571a", "#7b4fb3", "#5c8a1e", "#1d5fb8", "#b3261e", "#8a6d00", "#444c56"];
 const AXES = ["x", "y", "z"];
 
 export const PLOTS = {
@@ -22,7 +22,8 @@ function col(rows, j) {
 
 function norm(rows) {
   if (!rows) return [];
-  return rows.map((r) => (r ? Math.hypot(...r) : null));
+  // A row with a missing entry has no norm (Math.hypot would read null as 0).
+  return rows.map((r) => (r && r.every(Number.isFinite) ? Math.hypot(...r) : null));
 }
 
 /** e = qd - q when the server did not send e. */

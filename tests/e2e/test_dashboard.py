@@ -153,13 +153,16 @@ def test_launch_watch_live_then_metrics(live_server, page) -> None:
     # The metrics table shows the stored metrics, joint by joint.
     page.locator(".metrics-table").wait_for()
     for name in ("final_error", "settling_time", "overshoot", "rms_error", "peak_torque"):
-        cells = page.locator(f'.metrics-table tr[data-metric="{name}"] td').all_inner_texts()
+        tds = page.locator(f'.metrics-table tr[data-metric="{name}"] td')
+        cells = tds.all_inner_texts()
+        titles = tds.evaluate_all("tds => tds.map(td => td.title)")
         assert len(cells) == 6, name
-        for shown, stored in zip(cells, info["metrics"][name], strict=True):
+        for shown, title, stored in zip(cells, titles, info["metrics"][name], strict=True):
             if stored is None:
                 assert shown in ("—", "not settled"), name
-            else:
-                assert math.isclose(float(shown), stored, rel_tol=1e-4, abs_tol=1e-12), name
+            else:  # four significant digits shown (six columns fit), all of them on hover
+                assert math.isclose(float(shown), stored, rel_tol=6e-4, abs_tol=1e-12), name
+                assert math.isclose(float(title), stored, rel_tol=1e-12, abs_tol=1e-15), name
     # ILC: the theoretical Kp bound and the iterations.
     bound = info["info"]["ilc_bound"]
     alpha = page.locator('[data-ilc-bound] [data-info="alpha"]').inner_text()
@@ -216,17 +219,24 @@ def test_invalid_gain_shows_error_and_sends_nothing(live_server, page) -> None:
 def test_history_overlay_open_download_delete(live_server, page, tmp_path) -> None:
     a = post_run(live_server, {"controller": "pd", **SHORT})
     b = post_run(live_server, {"controller": "pd_gravity", **SHORT})
-    for run_id in (a, b):
+    c = post_run(live_server, {"controller": "task_pd", **SHORT})  # Cartesian: no joint q_d
+    for run_id in (a, b, c):
         assert wait_finished(live_server, run_id)["status"] == "completed"
     open_dashboard(page, live_server, "runs")
-    rows = {rid: page.locator(f'#runs-body tr[data-run="{rid}"]') for rid in (a, b)}
+    rows = {rid: page.locator(f'#runs-body tr[data-run="{rid}"]') for rid in (a, b, c)}
     for row in rows.values():
         row.wait_for()
         assert "completed" in row.locator(".chip").text_content()
+    # The final error has its unit on each row: joint space [rad], or task space [m] for a
+    # Cartesian run (whose stored metrics have no joint-space final error at all).
+    cart = httpx.get(f"{live_server.url}/api/runs/{c}", timeout=10).json()["metrics"]
+    assert cart.get("final_error") is None and cart["task_final_error"] is not None
+    assert rows[a].locator("[data-final-error]").inner_text().endswith(" rad")
+    assert rows[c].locator("[data-final-error]").inner_text().endswith(" m")
 
     # Overlay the two runs on the same axes.
-    for row in rows.values():
-        row.locator('input[type="checkbox"]').check()
+    for rid in (a, b):
+        rows[rid].locator('input[type="checkbox"]').check()
     page.click("#overlay-btn")
     page.wait_for_selector('#overlay-plot[data-traces="2"]')
     traces = page.locator("#overlay-plot").evaluate(
@@ -263,6 +273,20 @@ def test_history_overlay_open_download_delete(live_server, page, tmp_path) -> No
     page.wait_for_selector('#live-body[data-state="final"]')
     assert b[:8] in page.locator("#live-id").inner_text()
     page.locator(".metrics-table").wait_for()
+
+    # The Cartesian run: no empty joint-error panel, its error is under "Task space"; in an
+    # overlay of joint-error norms its legend entry says it has none (not a line at zero).
+    page.click("#tab-runs")
+    rows[c].get_by_role("button", name=f"Open run {c}").click()
+    page.wait_for_selector(f'#live-body[data-state="final"][data-run="{c}"]')
+    kinds = page.locator("#plot-tabs [data-plot]").evaluate_all("bs => bs.map(b => b.dataset.plot)")
+    assert kinds == ["joints", "torques", "task"]
+    page.click("#tab-runs")
+    rows[c].locator('input[type="checkbox"]').check()
+    page.click("#overlay-btn")
+    page.wait_for_selector('#overlay-plot[data-traces="3"]')
+    names = page.locator("#overlay-plot").evaluate("d => d.data.map(t => t.name)")
+    assert [("no data" in n) for n in names] == [False, False, True]
 
     # Delete: two clicks (confirm), then it is gone from the page and the API.
     page.click("#tab-runs")
@@ -315,6 +339,13 @@ def test_kinematics_pose_ik_and_singularity(live_server, page) -> None:
     page.locator('[data-field="q5"] input').press("Enter")
     page.wait_for_selector('[data-sing="near"]')
     assert "near" in page.locator('[data-factor="wrist"] .chip').text_content()
+    assert "Near a wrist singularity" in page.locator('[data-sing="near"]').inner_text()
+    # q3 = 0 stretches the arm: the elbow singularity joins it.
+    page.locator('[data-field="q3"] input').fill("0")
+    page.locator('[data-field="q3"] input').press("Enter")
+    page.wait_for_function(
+        "() => /an elbow and wrist/.test(document.querySelector('[data-sing=near]').textContent)"
+    )
 
 
 @pytest.fixture
