@@ -427,8 +427,9 @@ class SceneServer:
                     default = float(p.default)
                 except (TypeError, ValueError):
                     continue
+                unit = getattr(p, "unit", "") or ""
                 self.param_inputs[p.name] = self.server.gui.add_number(
-                    p.name,
+                    f"{p.name} [{unit}]" if unit else p.name,
                     default,
                     min=p.minimum,
                     max=p.maximum,

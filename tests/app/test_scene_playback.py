@@ -146,6 +146,9 @@ def test_scene_run_button_launches_through_the_run_service(app_client) -> None:
     label = next(lbl for lbl, info in scene.controllers if info.id == "task_pd")
     scene.ctrl_dd.value = label  # as a user picking it
     assert {"kp", "kd"} <= set(scene.param_inputs)
+    # Each gain is labelled with its unit (task space: N/m, N s/m), as in the dashboard.
+    assert scene.param_inputs["kp"].label == "kp [N/m]"
+    assert scene.param_inputs["kd"].label == "kd [N s/m]"
     scene.param_inputs["kp"].value = 150.0
     scene.duration.value = 1.0
     before = {item["id"] for item in client.get("/api/runs").json()["items"]}
