@@ -661,6 +661,9 @@ async function openRun(id, { label } = {}) {
   $("#live-id").title = String(id);
   $("#live-body").dataset.run = String(id);
   $("#live-body").dataset.state = "loading";
+  // One column (narrow screens): the run panel is below the catalog and the form; bring it
+  // into view, or a launch or an "Open" from the history would seem to do nothing.
+  if (NARROW() && !$("#view-control").hidden) $(".panel.live").scrollIntoView({ block: "start" });
   $("#live-reason").textContent = "";
   $("#live-name").textContent = label || "";
   setStatus("queued");

@@ -3,6 +3,7 @@
 export const JOINT_COLORS = ["#0f6b78", "#1d5fb8", "#7b4fb3", "#c2571a", "#5c8a1e", "#b3261e"];
 export const RUN_COLORS = ["#0f6b78", "#c2571a", "#7b4fb3", "#5c8a1e", "#1d5fb8", "#b3261e", "#8a6d00", "#444c56"];
 const AXES = ["x", "y", "z"];
+const AXIS_COLORS = ["#c0392b", "#2e8b57", "#1d5fb8"]; // x red, y green, z blue (as the frames)
 
 export const PLOTS = {
   joints: { label: "Joint positions", needs: "q" },
@@ -49,6 +50,8 @@ export function tracesFor(kind, d) {
   const traces = [];
   const tx = () => t0.slice(); // Plotly.extendTraces appends in place: one x array per trace
   if (kind === "joints") {
+    // Cartesian runs store q_d as nulls: no legend entry for a line that is not there.
+    const noQd = (d.qd || []).length > 0 && !d.qd.some((r) => r && Number.isFinite(r[0]));
     for (let j = 0; j < 6; j++) {
       const xa = axisName("x", j);
       const ya = axisName("y", j);
@@ -59,7 +62,7 @@ export function tracesFor(kind, d) {
       });
       traces.push({
         x: tx(), y: col(d.qd, j), name: "q_d (desired)", xaxis: xa, yaxis: ya, mode: "lines",
-        line: { color: "#8892a0", width: 1.2, dash: "dash" }, legendgroup: "qd", showlegend: j === 0,
+        line: { color: "#8892a0", width: 1.2, dash: "dash" }, legendgroup: "qd", showlegend: j === 0 && !noQd,
         hovertemplate: `desired q${j + 1} = %{y:.4f} rad<extra></extra>`,
       });
     }
@@ -83,12 +86,12 @@ export function tracesFor(kind, d) {
     for (let a = 0; a < 3; a++) {
       traces.push({
         x: tx(), y: col(d.p, a), name: `p_${AXES[a]}`, mode: "lines", xaxis: "x", yaxis: "y",
-        line: { color: JOINT_COLORS[a], width: 1.8 },
+        line: { color: AXIS_COLORS[a], width: 1.8 },
         hovertemplate: `p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
       });
       traces.push({
         x: tx(), y: col(d.p_d, a), name: "p_d (dashed)", mode: "lines", xaxis: "x", yaxis: "y",
-        legendgroup: "pd", showlegend: a === 0, line: { color: JOINT_COLORS[a], width: 1.1, dash: "dash" },
+        legendgroup: "pd", showlegend: a === 0, line: { color: AXIS_COLORS[a], width: 1.1, dash: "dash" },
         hovertemplate: `desired p_${AXES[a]} = %{y:.4f} m<extra></extra>`,
       });
     }

@@ -396,6 +396,9 @@ def test_every_view_fits_a_narrow_screen(live_server, browser) -> None:
             "button", name="Open"
         ).click()
         page.wait_for_selector("#live-status.completed")
+        # One column: the run panel, far below the catalog and the form, is brought into view.
+        top = page.locator("#live-title").evaluate("e => e.getBoundingClientRect().top")
+        assert 0 <= top < 860, f"the opened run is off screen (at {top} px)"
         page.click('[data-plot="task"]')
         page.wait_for_timeout(300)
         for view in ("control", "runs", "kinematics", "scene"):
