@@ -136,3 +136,43 @@ def test_ghost_checkbox_hides_the_ghosts(scene, robot) -> None:
     assert np.asarray(scene.drawing.ghosts[2].batched_scales).sum() >= 1
     colors = np.asarray(scene.drawing.ghosts[2].batched_colors)
     assert np.all(colors == GHOST_COLOR)
+
+
+def test_overlays_ellipsoid_and_shoulder_locus(scene, robot) -> None:
+    """The manipulability ellipsoid at the flange has semi-axes sqrt(eig(Jv Jv^T)) (x 0.25,
+    Jv by finite differences of the flange position here); the shoulder-singular locus is the
+    cylinder of radius d4 about joint 1, with the wrist centre marked on it when singular."""
+    q = np.array([0.4, -1.1, 1.3, -1.6, 1.2, 0.3])
+    scene.ellipsoid_cb.value = True
+    scene.locus_cb.value = True
+    try:
+        scene.set_joints(q)
+        h = 1e-6
+        Jv = np.empty((3, 6))
+        for j in range(6):
+            dq = np.zeros(6)
+            dq[j] = h
+            Jv[:, j] = (robot.fk(q + dq)[:3, 3] - robot.fk(q - dq)[:3, 3]) / (2 * h)
+        w, V = np.linalg.eigh(Jv @ Jv.T)
+        axes = np.asarray(scene.ellipsoid.scale) / 0.25
+        np.testing.assert_allclose(np.sort(axes), np.sqrt(w), rtol=1e-5)
+        R = quat_to_matrix(np.asarray(scene.ellipsoid.wxyz))
+        for k in range(3):  # each drawn axis is the eigenvector of its own eigenvalue
+            col = int(np.argmin(np.abs(np.sqrt(w[k]) - axes)))
+            assert abs(abs(R[:, col] @ V[:, k]) - 1.0) < 1e-5
+        np.testing.assert_allclose(scene.ellipsoid.position, robot.fk(q)[:3, 3], atol=1e-9)
+        assert scene.ellipsoid.visible and scene.locus.visible and scene.wrist_centre.visible
+        assert scene.locus.radius == pytest.approx(robot.params.d[3])
+
+        # Slide q2 until the shoulder factor vanishes: the wrist centre is then on the cylinder.
+        grid = np.linspace(-np.pi, 0.0, 2001)
+        qs = np.repeat(q[None], len(grid), axis=0)
+        qs[:, 1] = grid
+        k = int(np.argmin(np.abs(robot.singularity(qs).shoulder)))
+        scene.set_joints(qs[k])
+        c = np.asarray(scene.wrist_centre.position)
+        assert abs(np.hypot(c[0], c[1]) - robot.params.d[3]) < 1e-3
+    finally:
+        scene.ellipsoid_cb.value = False
+        scene.locus_cb.value = False
+    assert not scene.ellipsoid.visible and not scene.locus.visible
