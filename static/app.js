@@ -1173,7 +1173,7 @@ async function overlay() {
     // legend rather than listing a trace with nothing drawn.
     const name = s.y.some(Number.isFinite) ? label : `${label} (no data for this signal)`;
     traces.push({ x: s.t, y: s.y, name, mode: "lines", line: { color: RUN_COLORS[i % RUN_COLORS.length], width: 1.8 } });
-    rows.push([name, info]);
+    rows.push([label, info]);
   }
   if (!traces.length) return;
   $("#overlay-empty").hidden = true;

@@ -249,6 +249,9 @@ def test_history_overlay_open_download_delete(live_server, page, tmp_path) -> No
     page.select_option("#overlay-signal", "enorm")
     last = page.locator("#overlay-plot").evaluate("d => d.data.map(t => t.y[t.y.length - 1])")
     assert last[0] > 10 * last[1]
+    # Units keep their case in the headers ([M] would be mega): metres and radians.
+    head = page.locator("#overlay-metrics thead").inner_text()
+    assert "Final error [rad]" in head and "Final task-space error [m]" in head
     screenshot(page, "dashboard-runs-wide")
 
     # Download the CSV: its header and row count match the stored run.
