@@ -111,6 +111,14 @@ def test_scene_replays_a_run_started_over_rest(app_client, robot) -> None:
     # boxes follow the replay without taking keystrokes the next frame would overwrite.
     assert rid in scene.ik_status.content and "Playing" in scene.ik_status.content
     assert all(sl.disabled for sl in scene.sliders)
+    # Pause (the Play / pause button's own callback, as a click runs it): the boxes take
+    # input again, from the paused pose; play again: locked again.
+    for click in scene.play_btn._impl.update_cb:  # noqa: SLF001 - viser's click callbacks
+        click(None)
+    assert scene.playing is False and not any(sl.disabled for sl in scene.sliders)
+    for click in scene.play_btn._impl.update_cb:  # noqa: SLF001
+        click(None)
+    assert scene.playing is True and all(sl.disabled for sl in scene.sliders)
     data = app.state.runs.data(rid)
     with scene._lock:  # noqa: SLF001 - look at what the scene draws at a chosen time
         scene.playing = False
