@@ -46,6 +46,7 @@ __all__ = [
     "ParamInfo",
     "ParamKind",
     "ReferenceKind",
+    "info_factory",
     "param",
 ]
 
@@ -283,6 +284,38 @@ class ControllerInfo:
             p.name: list(p.default) if isinstance(p.default, tuple) else p.default
             for p in self.params
         }
+
+
+def info_factory(family: Family, reference: ReferenceKind) -> Callable[..., ControllerInfo]:
+    """The :class:`ControllerInfo` builder of one family, whose family and kind of reference
+    are fixed: ``make(id, section, title, law, params_cls, description, states=(), *,
+    model_based=True)``."""
+
+    def make(  # noqa: PLR0917
+        cid: str,
+        section: str,
+        title: str,
+        law: str,
+        params: type[ControllerParams],
+        description: str,
+        states: tuple[str, ...] = (),
+        *,
+        model_based: bool = True,
+    ) -> ControllerInfo:
+        return ControllerInfo(
+            id=cid,
+            family=family,
+            section=section,
+            title=title,
+            law=law,
+            params=params.declarations(),
+            model_based=model_based,
+            reference=reference,
+            description=description,
+            states=states,
+        )
+
+    return make
 
 
 # -- targets ------------------------------------------------------------------------------

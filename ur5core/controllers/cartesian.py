@@ -32,8 +32,8 @@ from .base import (
     PD_REPORT,
     CartesianTarget,
     Controller,
-    ControllerInfo,
     ControllerParams,
+    info_factory,
     param,
 )
 
@@ -87,25 +87,7 @@ class IOFBLParams(ControllerParams):
     )
 
 
-def _info(  # noqa: PLR0917
-    cid: str,
-    section: str,
-    title: str,
-    law: str,
-    params: type[ControllerParams],
-    description: str,
-) -> ControllerInfo:
-    return ControllerInfo(
-        id=cid,
-        family="cartesian",
-        section=section,
-        title=title,
-        law=law,
-        params=params.declarations(),
-        model_based=True,
-        reference="cartesian_point",
-        description=description,
-    )
+_info = info_factory("cartesian", "cartesian_point")
 
 
 _P_BOUND = 2.0  # [m], the range of the parameter p_d

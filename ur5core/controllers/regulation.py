@@ -31,9 +31,9 @@ from ..params import UR5Params
 from .base import (
     QD_REPORT,
     Controller,
-    ControllerInfo,
     ControllerParams,
     JointTarget,
+    info_factory,
     joint_vector,
     param,
 )
@@ -129,28 +129,7 @@ class _Regulation(Controller):
         return JointTarget(qd=qd)
 
 
-def _info(  # noqa: PLR0917
-    cls_id: str,
-    section: str,
-    title: str,
-    law: str,
-    params: type[ControllerParams],
-    model_based: bool,
-    description: str,
-    states: tuple[str, ...] = (),
-) -> ControllerInfo:
-    return ControllerInfo(
-        id=cls_id,
-        family="regulation",
-        section=section,
-        title=title,
-        law=law,
-        params=params.declarations(),
-        model_based=model_based,
-        reference="joint_setpoint",
-        description=description,
-        states=states,
-    )
+_info = info_factory("regulation", "joint_setpoint")
 
 
 class PD(_Regulation):
@@ -166,8 +145,8 @@ class PD(_Regulation):
         "PD, no gravity compensation",
         r"u = K_P (q_d - q) - K_D \dot q",
         PDParams,
-        False,
         "Joint PD. At rest Kp (qd - q) = g(q): an offset of about Kp^-1 g(qd) remains.",
+        model_based=False,
     )
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
@@ -192,8 +171,8 @@ class PDGravity(_Regulation):
         "PD + gravity compensation",
         r"u = K_P (q_d - q) - K_D \dot q + \hat g(q)",
         PDParams,
-        True,
         "Joint PD plus the model's gravity g_hat(q). With an exact model q -> qd globally.",
+        model_based=True,
     )
     _scale: ClassVar[float] = 1.0
 
@@ -226,9 +205,9 @@ class PDGravityInexact(PDGravity):
         "PD + inexact gravity compensation",
         r"u = K_P (q_d - q) - K_D \dot q + s\,\hat g(q)",
         PDInexactParams,
-        True,
         "Joint PD plus a scaled gravity s g_hat(q): the offset solves "
         "Kp (qd - q) = g(q) - s g_hat(q), about (1 - s) Kp^-1 g(qd).",
+        model_based=True,
     )
 
     def _s(self) -> float:
@@ -249,8 +228,8 @@ class PDGravityDesired(_Regulation):
         "PD + gravity at the set-point",
         r"u = K_P (q_d - q) - K_D \dot q + \hat g(q_d)",
         PDParams,
-        True,
         "Joint PD plus the constant g_hat(qd); converges to qd when Kp > alpha.",
+        model_based=True,
     )
     _gd: F64
 
@@ -282,9 +261,9 @@ class PID(_Regulation):
         "PID, no gravity compensation",
         r"u = K_P (q_d - q) + K_I \int_0^t (q_d - q)\,d\tau - K_D \dot q",
         PIDParams,
-        False,
         "Joint PID; the integral state z = int (qd - q) dt learns g(qd): zero offset.",
         ("z: integral of qd - q [rad s] (continuous, 6)",),
+        model_based=False,
     )
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
@@ -319,10 +298,10 @@ class ILCGravity(_Regulation):
         r"u = \gamma K_P (q_d - q) - K_D \dot q + \hat u_{i-1},\quad "
         r"\hat u_i = \gamma K_P (q_d - q_i) + \hat u_{i-1},\ \hat u_0 = 0",
         ILCParams,
-        False,
         "PD plus a feedforward u_hat updated every period; converges to qd when "
         "lambda_min(Kp) > alpha and gamma >= 2 (De Luca and Panzieri).",
         ("u_hat: learnt feedforward [N m] (discrete, 6)", "iteration: update counter"),
+        model_based=False,
     )
 
     u_hat: F64

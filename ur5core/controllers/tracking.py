@@ -29,9 +29,9 @@ from ..trajectory import JointInterpolation
 from .base import (
     QD_REPORT,
     Controller,
-    ControllerInfo,
     ControllerParams,
     JointTarget,
+    info_factory,
     joint_vector,
     param,
 )
@@ -82,27 +82,7 @@ class AccelPIDParams(ControllerParams):
     move_duration: float = _move()
 
 
-def _info(  # noqa: PLR0917
-    cid: str,
-    section: str,
-    title: str,
-    law: str,
-    params: type[ControllerParams],
-    description: str,
-    states: tuple[str, ...] = (),
-) -> ControllerInfo:
-    return ControllerInfo(
-        id=cid,
-        family="tracking",
-        section=section,
-        title=title,
-        law=law,
-        params=params.declarations(),
-        model_based=True,
-        reference="joint_trajectory",
-        description=description,
-        states=states,
-    )
+_info = info_factory("tracking", "joint_trajectory")
 
 
 def _check_trajectory(traj: Any) -> None:
