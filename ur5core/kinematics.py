@@ -264,7 +264,12 @@ def jacobian(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     q = as_joints(q)
     if q.ndim == 1 and _ur_structure(params):
         return _jacobian_scalar(params, q)
-    F = frames(params, q)
+    return _jacobian_of_frames(frames(params, q))
+
+
+def _jacobian_of_frames(F: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The geometric Jacobian (..., 6, 6) from the DH frames ``F`` (..., 7, 4, 4) of
+    :func:`frames`, for callers that also need the frames (the flange pose is ``F[..., 6]``)."""
     z = F[..., :6, :3, 2]
     o = F[..., :6, :3, 3]
     o_e = F[..., 6:7, :3, 3]

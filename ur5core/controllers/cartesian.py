@@ -169,9 +169,8 @@ class _Cartesian(Controller):
 
     def _batch_kin(self, q: F64) -> tuple[F64, F64]:
         """(p (N, 3), Jv (N, 3, 6)) by the batched numpy kinematics."""
-        T = kinematics.fk(self.model, q)
-        J = kinematics.jacobian(self.model, q)
-        return T[..., :3, 3], J[..., :3, :]
+        F = kinematics.frames(self.model, q)
+        return F[..., 6, :3, 3], kinematics._jacobian_of_frames(F)[..., :3, :]
 
 
 class TaskPJointD(_Cartesian):
@@ -300,9 +299,7 @@ class IOFeedbackLinearization(_Cartesian):
         z = F[:, :6, :3, 2]
         o = F[:, :, :3, 3]
         o_e, R = o[:, 6], F[:, 6, :3, :3]
-        J = np.empty((n, 6, 6))
-        J[:, :3, :] = np.swapaxes(np.cross(z, o_e[:, None] - o[:, :6]), 1, 2)
-        J[:, 3:, :] = np.swapaxes(z, 1, 2)
+        J = kinematics._jacobian_of_frames(F)
         w = np.cumsum(z * dq[:, :, None], axis=1)  # w_1 .. w_6
         w_prev = np.concatenate([np.zeros((n, 1, 3)), w[:, :5]], axis=1)  # w_0 .. w_5
         v = np.concatenate(
