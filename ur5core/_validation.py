@@ -54,6 +54,18 @@ def broadcast_joints(*arrays: NDArray[np.float64], names: Sequence[str]) -> list
         raise ShapeError(f"batch shapes do not broadcast: {shapes}") from None
 
 
+def flat_joints(
+    xs: Sequence[ArrayLike], names: Sequence[str]
+) -> tuple[tuple[int, ...], list[NDArray[np.float64]]]:
+    """Validate several (..., 6) inputs, broadcast them together and flatten them.
+
+    Returns the common batch shape and each input as a C-contiguous (N, 6) array.
+    """
+    arrays = [as_joints(x, n) for x, n in zip(xs, names, strict=True)]
+    arrays = broadcast_joints(*arrays, names=names)
+    return arrays[0].shape[:-1], [np.ascontiguousarray(a.reshape(-1, 6)) for a in arrays]
+
+
 def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
     """A finite positive scalar."""
     try:

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_joints, broadcast_joints
+from ._validation import as_joints, flat_joints
 from .params import UR5Params
 
 __all__ = ["FRICTION_EPS", "RigidBodyModel", "build_model"]
@@ -217,13 +217,6 @@ class RigidBodyModel:
         out = np.array([fn(model, data, x) for x in qa.reshape(-1, 6)], dtype=np.float64)
         return out.reshape(qa.shape[:-1] + tail)
 
-    def _batch_args(self, names: tuple[str, ...], *xs: ArrayLike) -> tuple[tuple[int, ...], list]:
-        arrays = [as_joints(x, n) for x, n in zip(xs, names, strict=True)]
-        arrays = broadcast_joints(*arrays, names=names)
-        shape = arrays[0].shape[:-1]
-        flats = [np.ascontiguousarray(a.reshape(-1, 6)) for a in arrays]
-        return shape, flats
-
     def _batch2(
         self,
         fn: Callable[..., F64],
@@ -231,7 +224,7 @@ class RigidBodyModel:
         tail: tuple[int, ...],
         *xs: ArrayLike,
     ) -> F64:
-        shape, flats = self._batch_args(names, *xs)
+        shape, flats = flat_joints(xs, names)
         model, data = self.model, self.data
         if len(flats) == 2:
             a, b = flats
@@ -354,14 +347,14 @@ class RigidBodyModel:
                 tau = tau - self._friction(dq)
             return _aba(self.model, self.data, q, dq, tau)
         if self._has_friction:
-            shape, (qf, vf, tf) = self._batch_args(("q", "dq", "tau"), q, dq, tau)
+            shape, (qf, vf, tf) = flat_joints((q, dq, tau), ("q", "dq", "tau"))
             tf = tf - self._friction(vf)
             return self._batch2(_aba, ("q", "dq", "tau"), (6,), qf, vf, tf).reshape(shape + (6,))
         return self._batch2(_aba, ("q", "dq", "tau"), (6,), q, dq, tau)
 
     def kinetic_energy(self, q: ArrayLike, dq: ArrayLike) -> F64:
         """``dq^T M(q) dq / 2``, (...) [J] (armature included)."""
-        shape, (qf, vf) = self._batch_args(("q", "dq"), q, dq)
+        shape, (qf, vf) = flat_joints((q, dq), ("q", "dq"))
         out = np.empty(qf.shape[0])
         model, data = self.model, self.data
         for k in range(qf.shape[0]):

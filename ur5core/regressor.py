@@ -36,7 +36,7 @@ import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_joints, broadcast_joints
+from ._validation import as_joints, flat_joints
 from .dynamics import FRICTION_EPS, RigidBodyModel
 from .errors import InvalidParameterError
 from .params import UR5Params
@@ -89,13 +89,6 @@ def _model(params: UR5Params) -> RigidBodyModel:
     return _cached_model(params)
 
 
-def _states(q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> tuple[tuple[int, ...], list[F64]]:
-    names = ("q", "dq", "ddq")
-    arrays = [as_joints(x, n) for x, n in zip((q, dq, ddq), names, strict=True)]
-    arrays = broadcast_joints(*arrays, names=names)
-    return arrays[0].shape[:-1], [np.ascontiguousarray(a.reshape(-1, 6)) for a in arrays]
-
-
 def _stacked(model: RigidBodyModel, qf: F64, vf: F64, af: F64) -> F64:
     out = np.empty((qf.shape[0], 6, 60))
     m, d, fn = model.model, model.data, pin.computeJointTorqueRegressor
@@ -112,7 +105,7 @@ def regressor(params: UR5Params, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) ->
         q, dq, ddq: (..., 6) joint positions [rad], velocities [rad/s], accelerations
             [rad/s^2], broadcast together.
     """
-    shape, (qf, vf, af) = _states(q, dq, ddq)
+    shape, (qf, vf, af) = flat_joints((q, dq, ddq), ("q", "dq", "ddq"))
     return _stacked(_model(params), qf, vf, af).reshape(shape + (6, 60))
 
 
@@ -403,7 +396,7 @@ def identify(
     _check_params(params)
     if not isinstance(friction, bool | np.bool_):
         raise InvalidParameterError(f"friction must be a boolean, got {friction!r}")
-    shape, (qf, vf, af) = _states(q, dq, ddq)
+    shape, (qf, vf, af) = flat_joints((q, dq, ddq), ("q", "dq", "ddq"))
     t = as_joints(tau, "tau")
     try:
         tf = np.broadcast_to(t, shape + (6,)).reshape(-1, 6)
