@@ -12,14 +12,9 @@ import ur5core
 from ur5core import kinematics
 from ur5core.dynamics import FRICTION_EPS, RigidBodyModel
 
+from .helpers import RZ_PI, random_states
+
 P = ur5core.UR5Params()
-
-
-def rz(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    T = np.eye(4)
-    T[:2, :2] = [[c, -s], [s, c]]
-    return T
 
 
 # -- independent references built from ur5core.kinematics.frames -------------------------
@@ -63,13 +58,6 @@ def kinetic_reference(params: ur5core.UR5Params, q: np.ndarray, dq: np.ndarray) 
         v, w = J_L[i] @ dq, J_A[i] @ dq
         T += 0.5 * params.masses[i] * v @ v + 0.5 * w @ (R[i] @ params.inertias[i] @ R[i].T) @ w
     return T
-
-
-def random_states(rng: np.random.Generator, n: int):
-    q = rng.uniform(-np.pi, np.pi, (n, 6))
-    dq = rng.uniform(-2.0, 2.0, (n, 6))
-    ddq = rng.uniform(-5.0, 5.0, (n, 6))
-    return q, dq, ddq
 
 
 @pytest.fixture(scope="module")
@@ -303,25 +291,21 @@ def test_energy_conserved_in_free_motion(dyn):
 # -- kinematics agreement -------------------------------------------------------------------
 
 
-def test_flange_pose_agrees_with_fk_and_official_urdf(dyn, rng, urdf_path):
-    urdf = pin.buildModelFromUrdf(str(urdf_path))
-    data = urdf.createData()
-    tool0 = urdf.getFrameId("tool0")
+def test_flange_pose_agrees_with_fk_and_official_urdf(dyn, rng, urdf_model):
+    urdf, data, tool0 = urdf_model
     q, _, _ = random_states(rng, 50)
     T = dyn.flange_pose(q)
     np.testing.assert_allclose(T, kinematics.fk(P, q), rtol=0, atol=1e-12)
     for k in range(len(q)):
         pin.framesForwardKinematics(urdf, data, q[k])
-        np.testing.assert_allclose(rz(np.pi) @ T[k], data.oMf[tool0].homogeneous, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(RZ_PI @ T[k], data.oMf[tool0].homogeneous, rtol=0, atol=1e-9)
 
 
-def test_model_joint_axes_match_urdf_chain(dyn, rng, urdf_path):
+def test_model_joint_axes_match_urdf_chain(dyn, rng, urdf_model):
     """The flange Jacobians (joint axes and lever arms) of both models agree, up to Rz(pi)."""
-    urdf = pin.buildModelFromUrdf(str(urdf_path))
-    data = urdf.createData()
-    tool0 = urdf.getFrameId("tool0")
+    urdf, data, tool0 = urdf_model
     flange = dyn.model.getFrameId("flange")
-    R = np.kron(np.eye(2), rz(np.pi)[:3, :3])
+    R = np.kron(np.eye(2), RZ_PI[:3, :3])
     for q in random_states(rng, 10)[0]:
         J_urdf = pin.computeFrameJacobian(urdf, data, q, tool0, pin.LOCAL_WORLD_ALIGNED)
         J_ours = pin.computeFrameJacobian(dyn.model, dyn.data, q, flange, pin.LOCAL_WORLD_ALIGNED)

@@ -8,13 +8,7 @@ import pytest
 
 import ur5core
 
-RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])  # T_baselink_base: a turn by pi about z
-
-
-@pytest.fixture(scope="module")
-def urdf_model(urdf_path):
-    model = pin.buildModelFromUrdf(str(urdf_path))
-    return model, model.createData(), model.getFrameId("tool0")
+from .helpers import RZ_PI
 
 
 def test_fk_matches_official_urdf(robot, urdf_model, rng) -> None:

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 import ur5core
 from ur5core import kinematics
 
-RZ_PI = np.diag([-1.0, -1.0, 1.0])
+from .helpers import RZ_PI
 
 
 def _skew_to_vec(W: np.ndarray) -> np.ndarray:
@@ -36,16 +36,15 @@ def test_jacobian_matches_finite_differences_of_fk(robot, rng) -> None:
         np.testing.assert_allclose(W, -np.swapaxes(W, -1, -2), atol=1e-8)
 
 
-def test_jacobian_matches_pinocchio(robot, urdf_path, rng) -> None:
-    model = pin.buildModelFromUrdf(str(urdf_path))
-    data = model.createData()
-    tool0 = model.getFrameId("tool0")
+def test_jacobian_matches_pinocchio(robot, urdf_model, rng) -> None:
+    model, data, tool0 = urdf_model
+    R = RZ_PI[:3, :3]
     for q in rng.uniform(-np.pi, np.pi, size=(30, 6)):
         J_ref = pin.computeFrameJacobian(model, data, q, tool0, pin.LOCAL_WORLD_ALIGNED)
         J = robot.jacobian(q)
         # base_link = Rz(pi) * base, so base-frame vectors are Rz(pi)^T times base_link's.
-        np.testing.assert_allclose(J[:3], RZ_PI.T @ J_ref[:3], atol=1e-12)
-        np.testing.assert_allclose(J[3:], RZ_PI.T @ J_ref[3:], atol=1e-12)
+        np.testing.assert_allclose(J[:3], R.T @ J_ref[:3], atol=1e-12)
+        np.testing.assert_allclose(J[3:], R.T @ J_ref[3:], atol=1e-12)
 
 
 def _report_jacobian(p: ur5core.UR5Params, q: np.ndarray, T: np.ndarray) -> np.ndarray:

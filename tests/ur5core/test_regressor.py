@@ -13,15 +13,10 @@ import ur5core
 from ur5core import regressor as reg
 from ur5core.dynamics import RigidBodyModel
 
+from .helpers import random_states
+
 P = ur5core.UR5Params()
 Z3, Z9 = np.zeros((3, 6)), np.zeros((9, 6))
-
-
-def random_states(rng: np.random.Generator, n: int):
-    q = rng.uniform(-np.pi, np.pi, (n, 6))
-    dq = rng.uniform(-2.0, 2.0, (n, 6))
-    ddq = rng.uniform(-5.0, 5.0, (n, 6))
-    return q, dq, ddq
 
 
 def dh(a: float, d: float, alpha: float) -> np.ndarray:
