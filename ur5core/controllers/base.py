@@ -416,13 +416,6 @@ class CartesianTarget:
 # -- the controller ---------------------------------------------------------------------
 
 
-def _mv(M: F64, v: F64) -> F64:
-    """Matrix-vector product over leading axes: (..., n, m) x (..., m) -> (..., n)."""
-    if M.ndim == 2 and v.ndim == 1:
-        return M @ v
-    return np.matmul(M, v[..., None])[..., 0]
-
-
 class Controller(ABC):
     """Base class of the thirteen controllers.
 
@@ -532,20 +525,10 @@ class Controller(ABC):
         """(6, 6) dg/dq of the controller's model at one configuration."""
         return pin.computeGeneralizedGravityDerivatives(self._pmodel, self._pdata, q).copy()
 
-    def _mass(self, q: F64) -> F64:
-        if q.ndim == 1:
-            return self.dyn.crba_unchecked(q)
-        return self.dyn.mass_matrix(q)
-
     def _rnea(self, q: F64, dq: F64, ddq: F64) -> F64:
         if q.ndim == 1:
             return self.dyn.rnea_unchecked(q, dq, ddq)
         return self.dyn.inverse_dynamics(q, dq, ddq)
-
-    def _nle(self, q: F64, dq: F64) -> F64:
-        if q.ndim == 1:
-            return self.dyn.nle_unchecked(q, dq)
-        return self.dyn.nonlinear_effects(q, dq)
 
 
 def joint_vector(value: Any, name: str, bound: float | None = None) -> F64:
