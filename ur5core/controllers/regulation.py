@@ -443,10 +443,10 @@ def ilc_bound(
 
 @lru_cache(maxsize=32)
 def _ilc_bound(p: UR5Params, gamma: float, samples: int, seed: int) -> ILCBound:
-    from ..dynamics import RigidBodyModel
+    from ..dynamics import build_model
 
-    dyn = RigidBodyModel(p)
-    model, data = dyn.model, dyn.model.createData()
+    model = build_model(p)
+    data = model.createData()
     dgdq = pin.computeGeneralizedGravityDerivatives
 
     def norm(q: F64) -> float:
