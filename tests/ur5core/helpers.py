@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import brentq
+
+import ur5core
 
 #: ``T_baselink_base``: the official URDF's ``base_link`` is our DH base turned by pi about z.
 RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -15,3 +18,20 @@ def random_states(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndar
     dq = rng.uniform(-2.0, 2.0, (n, 6))
     ddq = rng.uniform(-5.0, 5.0, (n, 6))
     return q, dq, ddq
+
+
+def shoulder_singular_q(
+    q1: float = 0.4, q3: float = 0.9, q4: float = -1.1, q5: float = 0.7, q6: float = 0.2
+) -> np.ndarray:
+    """A configuration with the shoulder factor exactly zero (q2 found by root finding)."""
+    p = ur5core.UR5Params()
+    a2, a3, d5 = p.a[1], p.a[2], p.d[4]
+
+    def f(q2):
+        return a2 * np.cos(q2) + a3 * np.cos(q2 + q3) + d5 * np.sin(q2 + q3 + q4)
+
+    grid = np.linspace(-np.pi, np.pi, 721)
+    vals = f(grid)
+    i = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0][0]
+    q2 = brentq(f, grid[i], grid[i + 1], xtol=1e-15)
+    return np.array([q1, q2, q3, q4, q5, q6])

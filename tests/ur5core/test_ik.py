@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import brentq
 
 import ur5core
 from ur5core import ik as IK
 from ur5core import kinematics
+
+from .helpers import shoulder_singular_q
 
 TWO_PI = 2 * np.pi
 EZ = np.array([0.0, 0.0, 1.0])
@@ -85,21 +86,6 @@ def test_single_pose_path_round_trip(robot) -> None:
             np.testing.assert_allclose(batch.q[0], sol.q, atol=1e-12)
 
 
-def _shoulder_singular_q(q1=0.4, q3=0.9, q4=-1.1, q5=0.7, q6=0.2):
-    """A configuration with the shoulder factor exactly zero (q2 found by root finding)."""
-    p = ur5core.UR5Params()
-    a2, a3, d5 = p.a[1], p.a[2], p.d[4]
-
-    def f(q2):
-        return a2 * np.cos(q2) + a3 * np.cos(q2 + q3) + d5 * np.sin(q2 + q3 + q4)
-
-    grid = np.linspace(-np.pi, np.pi, 721)
-    vals = f(grid)
-    i = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0][0]
-    q2 = brentq(f, grid[i], grid[i + 1], xtol=1e-15)
-    return np.array([q1, q2, q3, q4, q5, q6])
-
-
 @pytest.mark.parametrize("q6_ref", [0.0, 1.3, -2.5])
 def test_wrist_singularity_uses_q6_ref(robot, q6_ref) -> None:
     for q5 in (0.0, np.pi):
@@ -158,7 +144,7 @@ def test_stretched_arm_slightly_beyond_reach(robot) -> None:
 
 
 def test_shoulder_singularity_limiting_solution(robot) -> None:
-    q = _shoulder_singular_q()
+    q = shoulder_singular_q()
     assert abs(ur5core.singularity.singularity(robot.params, q).shoulder) < 1e-14
     T = robot.fk(q)
     k = robot.branch(q)
@@ -173,7 +159,7 @@ def test_shoulder_singularity_limiting_solution(robot) -> None:
 
 @pytest.mark.parametrize("offset", [1e-7, 1e-4, 1e-2])
 def test_near_shoulder_singularity(robot, offset) -> None:
-    q = _shoulder_singular_q()
+    q = shoulder_singular_q()
     q[1] += offset
     T = robot.fk(q)
     k = robot.branch(q)
@@ -185,7 +171,7 @@ def test_near_shoulder_singularity(robot, offset) -> None:
 
 def test_wrist_centre_too_close_to_the_base_axis(robot) -> None:
     """Wrist centre closer than d4 to the joint-1 axis: out of reach, unless by < 1e-9 m."""
-    q = _shoulder_singular_q()
+    q = shoulder_singular_q()
     F = robot.frames(q)
     T = robot.fk(q)
     p5 = F[5, :3, 3]

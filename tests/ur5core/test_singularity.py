@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 import ur5core
 from ur5core.singularity import det_closed_form
 
+from .helpers import shoulder_singular_q
+
 
 def test_det_closed_form_matches_numpy(robot, rng) -> None:
     q = rng.uniform(-np.pi, np.pi, size=(500, 6))
@@ -66,9 +68,7 @@ def test_flags_at_each_singularity(robot) -> None:
     s = robot.singularity(wrist)
     assert s.near_wrist and not s.near_elbow and abs(s.det) < 1e-15
     # Shoulder: a configuration whose wrist centre lies in the singular plane.
-    from tests.ur5core.test_ik import _shoulder_singular_q
-
-    shoulder = _shoulder_singular_q()
+    shoulder = shoulder_singular_q()
     s = robot.singularity(shoulder)
     assert s.near_shoulder and not s.near_elbow and not s.near_wrist
     assert abs(s.det) < 1e-15 and s.condition > 1e10
@@ -78,9 +78,7 @@ def test_flags_at_each_singularity(robot) -> None:
 
 def test_shoulder_singularity_loses_the_motion_the_report_describes(robot) -> None:
     """At the shoulder singularity J loses rank: a Cartesian direction the joints can't give."""
-    from tests.ur5core.test_ik import _shoulder_singular_q
-
-    J = robot.jacobian(_shoulder_singular_q())
+    J = robot.jacobian(shoulder_singular_q())
     sv = np.linalg.svd(J, compute_uv=False)
     assert sv[-1] < 1e-12 * sv[0] and sv[-2] > 1e-3
 
