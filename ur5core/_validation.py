@@ -35,6 +35,14 @@ def as_array(
     return a
 
 
+def as_vector(x: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
+    """A single finite vector of shape exactly (n,) (no batch axes)."""
+    a = as_array(x, name, (n,))
+    if a.shape != (n,):
+        raise ShapeError(f"{name} must have shape ({n},), got {a.shape}")
+    return a
+
+
 def as_joints(q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
     """Joint-space array of shape (..., 6)."""
     return as_array(q, name, (6,))

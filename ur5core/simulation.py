@@ -54,10 +54,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import BDF, LSODA, Radau
 
 from . import kinematics
-from ._validation import as_array
+from ._validation import as_vector
 from .controllers.base import CartesianTarget, Controller, JointTarget
 from .dynamics import FRICTION_EPS, RigidBodyModel
-from .errors import InvalidParameterError, ShapeError
+from .errors import InvalidParameterError
 from .metrics import Metrics, compute_metrics
 from .params import UR5Params
 from .robot import UR5
@@ -204,10 +204,7 @@ class Run:
 def _vec(x: ArrayLike | None, name: str, default: F64) -> F64:
     if x is None:
         return default.copy()
-    a = as_array(x, name, (6,))
-    if a.shape != (6,):
-        raise ShapeError(f"{name} must have shape (6,), got {a.shape}")
-    return a.copy()
+    return as_vector(x, name, 6).copy()
 
 
 def _positive(x: Any, name: str, hi: float) -> float:

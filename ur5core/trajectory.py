@@ -23,7 +23,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_array, as_joints, positive
+from ._validation import as_array, as_vector, positive
 from .errors import InvalidParameterError, ShapeError
 from .kinematics import fk, jacobian
 from .params import UR5Params
@@ -74,10 +74,8 @@ class JointInterpolation:
     kind: Kind = "quintic"
 
     def __post_init__(self) -> None:
-        q0 = as_array(self.q0, "q0", (6,))
-        qf = as_array(self.qf, "qf", (6,))
-        if q0.shape != (6,) or qf.shape != (6,):
-            raise ShapeError(f"q0 and qf must have shape (6,), got {q0.shape} and {qf.shape}")
+        q0 = as_vector(self.q0, "q0", 6)
+        qf = as_vector(self.qf, "qf", 6)
         if self.kind not in _KINDS:
             raise InvalidParameterError(f"kind must be one of {list(_KINDS)}, got {self.kind!r}")
         q0, qf = q0.copy(), qf.copy()
@@ -186,9 +184,7 @@ class CartesianDLSResult:
 
 
 def _unit(v: ArrayLike, name: str) -> NDArray[np.float64]:
-    a = as_array(v, name, (3,))
-    if a.shape != (3,):
-        raise ShapeError(f"{name} must have shape (3,), got {a.shape}")
+    a = as_vector(v, name, 3)
     n = float(np.linalg.norm(a))
     if n < 1e-9:
         raise InvalidParameterError(f"{name} must be a non-zero direction, got {a.tolist()}")
@@ -258,12 +254,8 @@ def cartesian_dls(
     Returns:
         :class:`CartesianDLSResult` on the grid ``0, dt, ..., duration + hold``.
     """
-    q = as_joints(q0, "q0")
-    if q.shape != (6,):
-        raise ShapeError(f"q0 must have shape (6,), got {q.shape}")
-    p_goal_a = as_array(p_goal, "p_goal", (3,))
-    if p_goal_a.shape != (3,):
-        raise ShapeError(f"p_goal must have shape (3,), got {p_goal_a.shape}")
+    q = as_vector(q0, "q0", 6)
+    p_goal_a = as_vector(p_goal, "p_goal", 3)
     T_len = positive(duration, "duration")
     hold = positive(hold, "hold", allow_zero=True)
     dt = positive(dt, "dt")

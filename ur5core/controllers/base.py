@@ -32,8 +32,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .._validation import as_array
-from ..errors import InvalidParameterError, ShapeError, UR5Error
+from .._validation import as_array, as_vector
+from ..errors import InvalidParameterError, UR5Error
 from ..params import UR5Params
 
 __all__ = [
@@ -537,9 +537,7 @@ def joint_vector(value: Any, name: str, bound: float | None = None) -> F64:
     With ``bound``, every entry must lie in ``[-bound, bound]`` (:class:`InvalidParameterError`
     otherwise), the same range as the corresponding controller parameter.
     """
-    a = as_array(value, name, (6,))
-    if a.shape != (6,):
-        raise ShapeError(f"{name} must have shape (6,), got {a.shape}")
+    a = as_vector(value, name, 6)
     if bound is not None and np.any(np.abs(a) > bound):
         raise InvalidParameterError(
             f"{name} must lie in [{-bound:g}, {bound:g}] on every joint, got {a.tolist()}"
