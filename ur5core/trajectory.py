@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,8 +39,10 @@ __all__ = [
 Kind = Literal["quintic", "cubic"]
 _KINDS = ("quintic", "cubic")
 
+_Tau = TypeVar("_Tau", float, NDArray[np.float64])
 
-def _profile(kind: str, tau: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
+
+def _profile(kind: str, tau: _Tau) -> tuple[_Tau, _Tau, _Tau]:
     """s(tau), ds/dtau, d2s/dtau2 of the normalised rest-to-rest profile, tau in [0, 1].
 
     Plain arithmetic: a float ``tau`` works too (the simulator's hot loop uses that).
@@ -99,7 +101,7 @@ class JointInterpolation:
                 return self.q0.copy(), zero, zero.copy()
             if t >= T:
                 return self.qf.copy(), zero, zero.copy()
-            s, ds, dds = _profile(self.kind, np.asarray(t / T))
+            s, ds, dds = _profile(self.kind, t / T)
             d = self.qf - self.q0
             return self.q0 + s * d, (ds / T) * d, (dds / (T * T)) * d
         t_arr = as_array(t, "t", ())
@@ -277,9 +279,7 @@ def cartesian_dls(
     zf = z0 if axis_goal is None else _unit(axis_goal, "axis_goal")
     cross = np.cross(z0, zf)
     theta = math.atan2(float(np.linalg.norm(cross)), float(z0 @ zf))
-    if theta < 1e-12:
-        n_rot = _perpendicular(z0)
-    elif np.linalg.norm(cross) < 1e-9:  # opposite directions: any perpendicular axis
+    if np.linalg.norm(cross) < 1e-9:  # same or opposite directions: any perpendicular axis
         n_rot = _perpendicular(z0)
     else:
         n_rot = cross / np.linalg.norm(cross)
@@ -298,9 +298,8 @@ def cartesian_dls(
     smin = np.empty(n)
     mu_out = np.empty(n)
     for k in range(n):
-        tau = min(t[k] / T_len, 1.0)
-        s = tau * tau * (3.0 - 2.0 * tau)
-        ds = 6.0 * tau * (1.0 - tau) / T_len if t[k] < T_len else 0.0
+        s, ds_dtau, _ = _profile("cubic", min(t[k] / T_len, 1.0))
+        ds = ds_dtau / T_len if t[k] < T_len else 0.0
         phi = s * theta
         zd = math.cos(phi) * z0 + math.sin(phi) * m_rot
         pd = p0 + s * dp

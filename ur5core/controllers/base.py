@@ -349,7 +349,7 @@ class JointTarget:
                     return q0, zero, zero
                 if t >= T:
                     return qf, zero, zero
-                s, ds, dds = _profile(kind, t / T)  # type: ignore[arg-type]
+                s, ds, dds = _profile(kind, t / T)
                 return q0 + s * delta, (ds / T) * delta, (dds / (T * T)) * delta
 
             self._fast = fast
