@@ -175,6 +175,10 @@ class RigidBodyModel:
     def _friction(self, dq: F64) -> F64:
         return self._viscous * dq + self._coulomb * np.tanh(dq / FRICTION_EPS)
 
+    def _friction_slope(self, dq: F64) -> F64:
+        """(..., 6) d tau_f / d dq, the diagonal of the friction torque's Jacobian."""
+        return self._viscous + self._coulomb / FRICTION_EPS / np.cosh(dq / FRICTION_EPS) ** 2
+
     # -- unchecked single-configuration hot path ----------------------------------------------
 
     def crba_unchecked(self, q: F64) -> F64:

@@ -56,7 +56,7 @@ from scipy.integrate import BDF, LSODA, Radau
 from . import kinematics
 from ._validation import as_vector
 from .controllers.base import CartesianTarget, Controller, JointTarget
-from .dynamics import FRICTION_EPS, RigidBodyModel
+from .dynamics import RigidBodyModel
 from .errors import InvalidParameterError
 from .metrics import Metrics, compute_metrics
 from .params import UR5Params
@@ -387,9 +387,7 @@ class Simulation:
         plant = RigidBodyModel(self.plant)
         pmodel, pdata = plant.model, plant.model.createData()
         aba = plant.aba_unchecked
-        fv = np.array(self.plant.friction_viscous)
-        fc = np.array(self.plant.friction_coulomb)
-        has_friction = bool(np.any(fv) or np.any(fc))
+        has_friction = plant._has_friction
         lim = np.array(self.plant.tau_max) if self.torque_limits else None
         nz = ctrl.n_states
         n = 12 + nz
@@ -427,11 +425,10 @@ class Simulation:
             tau = held["tau"] if digital else tau_of(t, q, dq, z)
             tau_a = tau
             if has_friction:
-                tau_a = tau - fv * dq - fc * np.tanh(dq / FRICTION_EPS)
+                tau_a = tau - plant._friction(dq)
             ddq_dq, ddq_dv, minv = pin.computeABADerivatives(pmodel, pdata, q, dq, tau_a)
             if has_friction:
-                dfric = fv + fc / FRICTION_EPS / np.cosh(dq / FRICTION_EPS) ** 2
-                ddq_dv = ddq_dv - minv * dfric[None, :]
+                ddq_dv = ddq_dv - minv * plant._friction_slope(dq)[None, :]
             if digital:
                 J[6:12, :6] = ddq_dq
                 J[6:12, 6:12] = ddq_dv
