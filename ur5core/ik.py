@@ -66,6 +66,7 @@ from ._validation import as_array, as_joints, as_pose
 from .errors import InvalidParameterError, ShapeError
 from .kinematics import _ur_structure
 from .params import UR5Params
+from .singularity import _factors
 
 __all__ = [
     "BRANCH_LABELS",
@@ -454,12 +455,8 @@ def branch(params: UR5Params, q: ArrayLike) -> NDArray[np.int64]:
     Returns:
         (...) int array in 0..7.
     """
-    q = as_joints(q)
-    th = q + params.theta_offset
-    a2, a3, d5 = params.a[1], params.a[2], params.d[4]
-    t2, t3 = th[..., 1], th[..., 2]
-    shoulder = a2 * np.cos(t2) + a3 * np.cos(t2 + t3) + d5 * np.sin(t2 + t3 + th[..., 3])
-    k = 4 * (shoulder < 0) + 2 * (np.sin(th[..., 4]) < 0) + (np.sin(t3) < 0)
+    shoulder, t3, t5, _ = _factors(params, as_joints(q))
+    k = 4 * (shoulder < 0) + 2 * (np.sin(t5) < 0) + (np.sin(t3) < 0)
     return np.asarray(k, dtype=np.int64)
 
 
