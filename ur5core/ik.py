@@ -55,7 +55,6 @@ the same configuration, whose :func:`branch` is then the one with the non-negati
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -65,7 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import as_array, as_joints, as_pose
 from .errors import InvalidParameterError, ShapeError
 from .kinematics import _ur_structure
-from .params import UR5Params
+from .params import UR5Params, cached_per_params
 from .singularity import _factors
 
 __all__ = [
@@ -429,21 +428,12 @@ def _pack_single(q: list[list[float]], valid: list[bool]) -> IKSolutions:
     return IKSolutions(_wrap(np.array(q)), np.array(valid))
 
 
-_CONSTANTS: dict[int, tuple[weakref.ref[UR5Params], tuple[float, ...]]] = {}
-
-
+@cached_per_params
 def _constants(params: UR5Params) -> tuple[float, ...]:
-    """(a2, a3, d1, d4, d5, d6, offsets 1..6) as floats, cached per (frozen) parameter object."""
-    hit = _CONSTANTS.get(id(params))
-    if hit is not None and hit[0]() is params:
-        return hit[1]
+    """(a2, a3, d1, d4, d5, d6, offsets 1..6) as floats, cached per parameter object."""
     a, d = params.a, params.d
     values = (float(a[1]), float(a[2]), *(float(d[i]) for i in (0, 3, 4, 5)))
-    values += tuple(params.theta_offset.tolist())
-    if len(_CONSTANTS) > 64:
-        _CONSTANTS.clear()
-    _CONSTANTS[id(params)] = (weakref.ref(params), values)
-    return values
+    return values + tuple(params.theta_offset.tolist())
 
 
 def branch(params: UR5Params, q: ArrayLike) -> NDArray[np.int64]:

@@ -8,13 +8,12 @@ the leading axes of ``q``.
 from __future__ import annotations
 
 import math
-import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_joints
-from .params import UR5Params
+from .params import UR5Params, cached_per_params
 
 __all__ = ["dh_transforms", "fk", "frames", "jacobian"]
 
@@ -58,30 +57,22 @@ def frames(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     return out
 
 
+@cached_per_params
 def _ur_structure(params: UR5Params) -> bool:
     """True when the DH table has the UR layout that the closed forms below assume.
 
     alpha = (pi/2, 0, 0, pi/2, -pi/2, 0), a1 = a4 = a5 = a6 = 0, d2 = d3 = 0 (any lengths
-    otherwise). Cached per parameter object (``UR5Params`` is frozen).
+    otherwise). Cached per parameter object.
     """
-    key = id(params)
-    hit = _STRUCTURE_CACHE.get(key)
-    if hit is not None and hit[0]() is params:
-        return hit[1]
     a, d, alpha = params.a, params.d, params.alpha
-    ok = bool(
+    return bool(
         np.allclose(alpha, _UR_ALPHA, rtol=0.0, atol=1e-15)
         and a[0] == a[3] == a[4] == a[5] == 0.0
         and d[1] == d[2] == 0.0
     )
-    if len(_STRUCTURE_CACHE) > 64:
-        _STRUCTURE_CACHE.clear()
-    _STRUCTURE_CACHE[key] = (weakref.ref(params), ok)
-    return ok
 
 
 _UR_ALPHA = np.array([np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0])
-_STRUCTURE_CACHE: dict[int, tuple[weakref.ref[UR5Params], bool]] = {}
 
 
 #: Configurations per chunk of the batched closed form (its temporaries stay in cache).

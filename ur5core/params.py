@@ -20,8 +20,11 @@ Change values with :meth:`UR5Params.replace`, :meth:`UR5Params.with_payload` or
 from __future__ import annotations
 
 import dataclasses
+import functools
+import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -254,3 +257,29 @@ class UR5Params:
 
     def __hash__(self) -> int:
         return hash(tuple(getattr(self, n).tobytes() for n in _SHAPES))
+
+
+_V = TypeVar("_V")
+
+
+def cached_per_params(fn: Callable[[UR5Params], _V]) -> Callable[[UR5Params], _V]:
+    """Cache ``fn(params)`` per parameter object, for the hot paths.
+
+    Keyed by identity (hashing a ``UR5Params`` costs more than most of these functions);
+    sound because ``UR5Params`` is frozen, and a weak reference tells a reused id apart.
+    Holds at most 65 entries.
+    """
+    cache: dict[int, tuple[weakref.ref[UR5Params], _V]] = {}
+
+    @functools.wraps(fn)
+    def cached(params: UR5Params) -> _V:
+        hit = cache.get(id(params))
+        if hit is not None and hit[0]() is params:
+            return hit[1]
+        value = fn(params)
+        if len(cache) > 64:
+            cache.clear()
+        cache[id(params)] = (weakref.ref(params), value)
+        return value
+
+    return cached
