@@ -74,12 +74,18 @@ def flat_joints(
     return arrays[0].shape[:-1], [np.ascontiguousarray(a.reshape(-1, 6)) for a in arrays]
 
 
-def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
-    """A finite positive scalar."""
+def positive(
+    value: float, name: str, *, allow_zero: bool = False, hi: float | None = None
+) -> float:
+    """A finite positive scalar; with ``hi``, one in ``(0, hi]``."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InvalidParameterError(f"{name} must be a number, got {value!r}") from None
+    if hi is not None:
+        if not np.isfinite(v) or v <= 0 or v > hi:
+            raise InvalidParameterError(f"{name} must lie in (0, {hi:g}], got {value!r}")
+        return v
     if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         kind = "non-negative" if allow_zero else "positive"
         raise InvalidParameterError(f"{name} must be a finite {kind} number, got {value!r}")

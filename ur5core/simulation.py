@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import BDF, LSODA, Radau
 
 from . import kinematics
-from ._validation import as_vector
+from ._validation import as_vector, positive
 from .controllers.base import CartesianTarget, Controller, JointTarget
 from .dynamics import RigidBodyModel
 from .errors import InvalidParameterError
@@ -207,16 +207,6 @@ def _vec(x: ArrayLike | None, name: str, default: F64) -> F64:
     return as_vector(x, name, 6).copy()
 
 
-def _positive(x: Any, name: str, hi: float) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(f"{name} must be a number, got {x!r}") from None
-    if not math.isfinite(v) or v <= 0 or v > hi:
-        raise InvalidParameterError(f"{name} must lie in (0, {hi:g}], got {x!r}")
-    return v
-
-
 def _params_json(p: UR5Params, default: UR5Params) -> Any:
     return "default" if p == default else p.to_dict()
 
@@ -261,12 +251,12 @@ class Simulation:
         self.robot = robot
         self.controller = controller
         self.plant = robot.params if plant is None else plant
-        self.duration = _positive(duration, "duration", MAX_DURATION)
-        self.output_rate = _positive(output_rate, "output_rate", MAX_OUTPUT_RATE)
+        self.duration = positive(duration, "duration", hi=MAX_DURATION)
+        self.output_rate = positive(output_rate, "output_rate", hi=MAX_OUTPUT_RATE)
         self.control_rate = (
             None
             if control_rate is None
-            else _positive(control_rate, "control_rate", MAX_CONTROL_RATE)
+            else positive(control_rate, "control_rate", hi=MAX_CONTROL_RATE)
         )
         if not isinstance(torque_limits, bool | np.bool_):
             raise InvalidParameterError(
@@ -282,16 +272,16 @@ class Simulation:
                     f"{n_ctrl} controller samples, more than {MAX_CONTROL_SAMPLES}; lower "
                     "control_rate or shorten the run"
                 )
-        self.rtol = _positive(rtol, "rtol", 1.0)
-        self.atol = _positive(atol, "atol", 1.0)
-        self.max_speed = _positive(max_speed, "max_speed", 1e6)
-        self.max_torque = _positive(max_torque, "max_torque", 1e12)
+        self.rtol = positive(rtol, "rtol", hi=1.0)
+        self.atol = positive(atol, "atol", hi=1.0)
+        self.max_speed = positive(max_speed, "max_speed", hi=1e6)
+        self.max_torque = positive(max_torque, "max_torque", hi=1e12)
         if max_steps is None:
             # Far above what any stable run needs (about 200 steps per simulated second, 20
             # per sample when digital), so that only a runaway run exhausts it.
             per_s = 5000.0 + (20.0 * self.control_rate if self.control_rate else 0.0)
             max_steps = int(50_000 + per_s * self.duration)
-        self.max_steps = int(_positive(max_steps, "max_steps", 1e10))
+        self.max_steps = int(positive(max_steps, "max_steps", hi=1e10))
         if not isinstance(method, str) or (method != "auto" and method not in _SOLVERS):
             raise InvalidParameterError(
                 f"method must be 'auto' or one of {list(_SOLVERS)}, got {method!r}"
@@ -348,7 +338,7 @@ class Simulation:
 
     def chunks(self, chunk_duration: float = 0.5) -> Iterator[RunChunk]:
         """Yield the run's samples in chunks of about ``chunk_duration`` simulated seconds."""
-        cd = _positive(chunk_duration, "chunk_duration", MAX_DURATION)
+        cd = positive(chunk_duration, "chunk_duration", hi=MAX_DURATION)
         with self._lock:
             if self._gen is not None:
                 raise InvalidParameterError("chunks() may be called once per Simulation")
