@@ -80,7 +80,7 @@ def positive(
     """A finite positive scalar; with ``hi``, one in ``(0, hi]``."""
     try:
         v = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidParameterError(f"{name} must be a number, got {value!r}") from None
     if hi is not None:
         if not np.isfinite(v) or v <= 0 or v > hi:

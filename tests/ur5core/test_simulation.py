@@ -285,6 +285,7 @@ BAD_SIM_ARGS = [
     {"q0": [1e300] * 6},
     {"dq0": [1e3] * 6},
     {"label": "x"},
+    {"duration": 10**400},  # an int too large for a float
     {"duration": 3600.0, "control_rate": 1e5},  # 3.6e8 solver restarts: refused up front
 ]
 
