@@ -174,10 +174,10 @@ class PDGravity(_Regulation):
         "Joint PD plus the model's gravity g_hat(q). With an exact model q -> qd globally.",
         model_based=True,
     )
-    _scale: ClassVar[float] = 1.0
 
     def _s(self) -> float:
-        return self._scale
+        """The factor on g_hat (1 here; the inexact variant's ``gravity_scale``)."""
+        return 1.0
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         p = self.params
