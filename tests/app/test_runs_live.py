@@ -15,7 +15,7 @@ import httpx
 import numpy as np
 import pytest
 
-from tests.e2e.conftest import start_server, stop_server
+from tests.serving import serve
 
 ENV = {
     "UR5_SCENE_ENABLED": "false",
@@ -75,11 +75,11 @@ def alive(pid: int) -> bool:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    srv = start_server(tmp_path_factory.mktemp("live"), env_extra=ENV)
+    srv = serve(tmp_path_factory.mktemp("live"), ENV)
     try:
         yield srv
     finally:
-        stop_server(srv)
+        srv.stop(signal.SIGINT)
 
 
 def test_two_concurrent_sse_clients_see_the_same_stream_as_the_store(server) -> None:
@@ -117,7 +117,7 @@ def test_two_concurrent_sse_clients_see_the_same_stream_as_the_store(server) -> 
 def test_restart_keeps_finished_runs_and_marks_the_killed_one_interrupted(
     tmp_path,
 ) -> None:
-    first = start_server(tmp_path, env_extra=ENV)
+    first = serve(tmp_path, ENV)
     try:
         base = first.url
         done_id = httpx.post(
@@ -132,14 +132,14 @@ def test_restart_keeps_finished_runs_and_marks_the_killed_one_interrupted(
         first.process.send_signal(signal.SIGKILL)
         first.process.wait(timeout=10)
     finally:
-        stop_server(first)
+        first.stop(signal.SIGINT)
     # the orphaned workers notice and exit instead of computing on
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline and any(alive(p) for p in workers):
         time.sleep(0.1)
     assert not any(alive(p) for p in workers)
 
-    second = start_server(tmp_path, env_extra=ENV)
+    second = serve(tmp_path, ENV)
     try:
         base = second.url
         done = httpx.get(f"{base}/api/runs/{done_id}").json()
@@ -158,5 +158,5 @@ def test_restart_keeps_finished_runs_and_marks_the_killed_one_interrupted(
         new_id = new.json()["id"]
         wait_status(base, new_id, {"completed"})
     finally:
-        stop_server(second)
+        second.stop(signal.SIGINT)
     assert os.path.exists(tmp_path / "runs.sqlite3")

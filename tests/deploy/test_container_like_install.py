@@ -14,15 +14,11 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.serving import free_port
+
 from .test_dockerfile import ROOT, args_of, pip_install_steps
 
 pytestmark = pytest.mark.slow
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("0.0.0.0", 0))
-        return int(s.getsockname()[1])
 
 
 def port_is_free(port: int) -> bool:

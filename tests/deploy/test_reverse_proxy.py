@@ -15,8 +15,8 @@ import pytest
 import viser
 import websockets
 
-from .serving import serve
-from .test_container_like_install import free_port
+from tests.serving import free_port, serve
+
 from .test_dockerfile import ROOT
 
 pytestmark = pytest.mark.slow
@@ -67,7 +67,9 @@ async def _scene_handshake(url: str) -> bytes:
 
 
 def test_readme_nginx_snippet_proxies_dashboard_api_and_scene(tmp_path) -> None:
-    served = serve(tmp_path, UR5_SCENE_PUBLIC_URL="/scene/")
+    served = serve(
+        tmp_path / "data", {"UR5_SCENE_PUBLIC_URL": "/scene/"}, log_path=tmp_path / "serve.log"
+    )
     listen = free_port()
     prefix = tmp_path / "nginx"
     (prefix / "tmp").mkdir(parents=True)

@@ -15,7 +15,8 @@ import time
 import httpx
 import pytest
 
-from .serving import serve
+from tests.serving import serve
+
 from .test_dockerfile import args_of
 
 pytestmark = pytest.mark.slow
@@ -45,7 +46,11 @@ def _json_lines(text: str) -> list[dict]:
 
 
 def test_sigterm_interrupts_runs_frees_ports_and_logs_one_line_per_step(tmp_path) -> None:
-    served = serve(tmp_path, UR5_LOG_FORMAT="json", UR5_MAX_DURATION="3600", UR5_WORKERS="2")
+    served = serve(
+        tmp_path / "data",
+        {"UR5_LOG_FORMAT": "json", "UR5_MAX_DURATION": "3600", "UR5_WORKERS": "2"},
+        log_path=tmp_path / "serve.log",
+    )
     try:
         # The image's HEALTHCHECK command passes against the live server.
         (hc,) = args_of("HEALTHCHECK")
@@ -97,15 +102,15 @@ def test_sigterm_interrupts_runs_frees_ports_and_logs_one_line_per_step(tmp_path
         assert stream_open.wait(10)
 
         t0 = time.monotonic()
-        served.proc.send_signal(signal.SIGTERM)
-        served.proc.wait(timeout=30)
+        served.process.send_signal(signal.SIGTERM)
+        served.process.wait(timeout=30)
         elapsed = time.monotonic() - t0
         print(f"SIGTERM to exit: {elapsed:.2f} s")
         follower.join(5)
     finally:
         served.stop()
     out = served.output()
-    assert served.proc.returncode in (0, -signal.SIGTERM), out
+    assert served.process.returncode in (0, -signal.SIGTERM), out
     assert elapsed < 10, f"shutdown took {elapsed:.1f} s"
     assert nobody_listens(served.port) and nobody_listens(served.scene_port), out
 

@@ -12,12 +12,15 @@ import csv
 import io
 import json
 import math
+import signal
 import time
 
 import httpx
 import pytest
 
-from .conftest import SCREENSHOT_DIR, start_server, stop_server
+from tests.serving import serve
+
+from .conftest import SCREENSHOT_DIR
 from .conftest import screenshot as save_screenshot
 
 pytestmark = pytest.mark.e2e
@@ -354,11 +357,11 @@ def test_kinematics_pose_ik_and_singularity(live_server, page) -> None:
 @pytest.fixture
 def own_server(tmp_path):
     """A server of this test's own: playing a run changes the scene every client shares."""
-    server = start_server(tmp_path / "data")
+    server = serve(tmp_path / "data")
     try:
         yield server
     finally:
-        stop_server(server)
+        server.stop(signal.SIGINT)
 
 
 def test_scene_embedded_and_plays_a_run(own_server, page) -> None:

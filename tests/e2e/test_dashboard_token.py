@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import signal
+
 import pytest
 
-from .conftest import start_server, stop_server
+from tests.serving import serve
+
 from .test_dashboard import open_dashboard, wait_finished
 
 pytestmark = pytest.mark.e2e
@@ -14,11 +17,11 @@ TOKEN = "lab-token-123"
 
 @pytest.fixture(scope="module")
 def guarded_server(tmp_path_factory):
-    server = start_server(tmp_path_factory.mktemp("guarded"), {"UR5_API_TOKEN": TOKEN})
+    server = serve(tmp_path_factory.mktemp("guarded"), {"UR5_API_TOKEN": TOKEN})
     try:
         yield server
     finally:
-        stop_server(server)
+        server.stop(signal.SIGINT)
 
 
 def test_dashboard_asks_for_the_token_then_launches(guarded_server, page) -> None:
