@@ -8,7 +8,7 @@ holds the description and the (lazily built) Pinocchio workspace so that users c
 from __future__ import annotations
 
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from numpy.typing import ArrayLike, NDArray
 
@@ -131,9 +131,10 @@ class UR5:
 
         return regressor.base_parameters(self.params)
 
-    def identify(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, tau: ArrayLike) -> Any:
+    def identify(
+        self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, tau: ArrayLike
+    ) -> Identification:
         """Least-squares estimate of the base parameters from samples."""
         from . import regressor
 
-        result: Identification = regressor.identify(self.params, q, dq, ddq, tau)
-        return result
+        return regressor.identify(self.params, q, dq, ddq, tau)
