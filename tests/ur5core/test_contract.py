@@ -20,11 +20,6 @@ BATCH = (2, 3)
 
 
 @pytest.fixture(scope="module")
-def robot() -> ur5core.UR5:
-    return ur5core.UR5()
-
-
-@pytest.fixture(scope="module")
 def states() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(20261213)
     q = rng.uniform(-np.pi, np.pi, (*BATCH, 6))

@@ -26,11 +26,6 @@ def runs() -> dict[str, ur5core.Run]:
     return {sid: scenarios.run(sid) for sid in scenarios.names()}
 
 
-@pytest.fixture(scope="module")
-def arm() -> ur5core.UR5:
-    return ur5core.UR5()
-
-
 def _equilibrium(residual, q_start: np.ndarray) -> np.ndarray:
     q, info, ok, msg = fsolve(residual, q_start, full_output=True, xtol=1e-13)
     assert ok == 1, msg
@@ -58,18 +53,18 @@ def test_every_scenario_completes(runs: dict) -> None:
         assert np.all(np.isfinite(run.q)) and run.config["scenario"] == sid
 
 
-def test_pd_leaves_the_gravity_offset(runs: dict, arm: ur5core.UR5) -> None:
+def test_pd_leaves_the_gravity_offset(runs: dict, robot: ur5core.UR5) -> None:
     """4.1.1: at rest Kp (qd - q) = g(q); to first order qd - q = Kp^-1 g(qd)."""
-    q_eq = _equilibrium(lambda q: KP * (QD - q) - arm.gravity(q), QD)
+    q_eq = _equilibrium(lambda q: KP * (QD - q) - robot.gravity(q), QD)
     run = runs["4.1.1"]
     np.testing.assert_allclose(run.q[-1], q_eq, atol=1e-6)
     assert np.max(np.abs(run.e[-1])) > 0.01
     # "Close to Kp^-1 g(qd)": within the size of the gradient correction alpha / Kp ~ 20 %;
     # linearized about qd (dg/dq by finite differences), (Kp I + dg/dq)^-1 g(qd) to 1 %.
-    g = arm.gravity(QD)
+    g = robot.gravity(QD)
     h = 1e-6
     G = np.column_stack(
-        [(arm.gravity(QD + h * d) - arm.gravity(QD - h * d)) / (2 * h) for d in np.eye(6)]
+        [(robot.gravity(QD + h * d) - robot.gravity(QD - h * d)) / (2 * h) for d in np.eye(6)]
     )
     scale = np.max(np.abs(g)) / KP
     np.testing.assert_allclose(run.e[-1], g / KP, atol=0.25 * scale)
@@ -81,9 +76,9 @@ def test_gravity_compensation_converges(runs: dict, sid: str) -> None:
     assert runs[sid].metrics.max_final_error < 1e-4
 
 
-def test_inexact_gravity_leaves_the_predicted_offset(runs: dict, arm: ur5core.UR5) -> None:
+def test_inexact_gravity_leaves_the_predicted_offset(runs: dict, robot: ur5core.UR5) -> None:
     """4.1.3: Kp (qd - q) = (1 - s) g(q) with s = 0.9."""
-    q_eq = _equilibrium(lambda q: KP * (QD - q) - 0.1 * arm.gravity(q), QD)
+    q_eq = _equilibrium(lambda q: KP * (QD - q) - 0.1 * robot.gravity(q), QD)
     run = runs["4.1.3"]
     np.testing.assert_allclose(run.q[-1], q_eq, atol=1e-6)
     offset = np.max(np.abs(run.e[-1]))
@@ -117,13 +112,13 @@ def test_ilc_converges(runs: dict, sid: str) -> None:
     assert run.metrics.max_final_error < 1e-6
 
 
-def test_fbl_keeps_an_offset_that_pid_removes(runs: dict, arm: ur5core.UR5) -> None:
+def test_fbl_keeps_an_offset_that_pid_removes(runs: dict, robot: ur5core.UR5) -> None:
     """4.2.3: with g_hat != g the rest point solves Kp e = M_hat(q)^-1 (g(q) - g_hat(q))."""
     model = ur5core.UR5(UR5Params().scaled(mass=0.9, inertia=0.9))
 
     def residual(q: np.ndarray) -> np.ndarray:
         return KP * (QD - q) - np.linalg.solve(
-            model.mass_matrix(q), arm.gravity(q) - model.gravity(q)
+            model.mass_matrix(q), robot.gravity(q) - model.gravity(q)
         )
 
     q_eq = _equilibrium(residual, QD)
@@ -159,13 +154,12 @@ def test_cartesian_reach_the_target(runs: dict, sid: str) -> None:
     assert np.isnan(run.e).all()
 
 
-def test_io_fbl_runs_its_whole_duration(runs: dict) -> None:
+def test_io_fbl_runs_its_whole_duration(runs: dict, robot: ur5core.UR5) -> None:
     run = runs["4.3.3"]
     assert run.status == "completed" and run.t[-1] == pytest.approx(5.0)
     assert run.t.shape[0] == 5001
     # Orientation held at the start's.
-    arm = ur5core.UR5()
-    R0, R = arm.fk(run.q[0])[:3, :3], arm.fk(run.q[-1])[:3, :3]
+    R0, R = robot.fk(run.q[0])[:3, :3], robot.fk(run.q[-1])[:3, :3]
     np.testing.assert_allclose(R, R0, atol=1e-6)
 
 
@@ -178,13 +172,13 @@ def test_io_fbl_follows_the_linear_pose_dynamics(runs: dict) -> None:
     np.testing.assert_allclose(e_p, predicted, atol=1e-6)
 
 
-def test_pd_gravity_dissipates_its_lyapunov_energy(runs: dict, arm: ur5core.UR5) -> None:
+def test_pd_gravity_dissipates_its_lyapunov_energy(runs: dict, robot: ur5core.UR5) -> None:
     """V = dq'M dq / 2 + Kp |qd - q|^2 / 2 decreases at the rate Kd |dq|^2 (Takegaki-Arimoto)."""
     run = runs["4.1.2"]
     # From 0.1 s on (the wrist's 7 us transient at t = 0 is far below the 1 ms output grid).
     sl = slice(100, 3001)
     q, dq, t = run.q[sl], run.dq[sl], run.t[sl]
-    kin = arm.kinetic_energy(q, dq)
+    kin = robot.kinetic_energy(q, dq)
     V = kin + 0.5 * KP * np.sum((QD - q) ** 2, axis=1)
     assert np.all(np.diff(V) <= 1e-9 * V[0])
     dissipated = np.trapezoid(20.0 * np.sum(dq * dq, axis=1), t)
