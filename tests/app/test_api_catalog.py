@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
 import ur5core
 from ur5core import controllers, scenarios
+
+from .conftest import wait_status
 
 
 def test_controller_catalog_is_the_library_catalog(client) -> None:
@@ -38,16 +38,6 @@ def test_scenarios_are_the_library_scenarios(client) -> None:
     assert client.get("/api/scenarios/4.9.9").status_code == 404
 
 
-def wait_done(client, run_id: str, timeout: float = 60.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        body = client.get(f"/api/runs/{run_id}").json()
-        if body["status"] not in ("queued", "running"):
-            return body
-        time.sleep(0.05)
-    raise AssertionError(body)
-
-
 @pytest.mark.parametrize(
     ("request_body", "overrides"),
     [
@@ -69,7 +59,7 @@ def wait_done(client, run_id: str, timeout: float = 60.0) -> dict:
 def test_scenario_run_over_http_equals_the_library_run(client, request_body, overrides) -> None:
     r = client.post("/api/runs", json=request_body)
     assert r.status_code == 202, r.text
-    status = wait_done(client, r.json()["id"])
+    status = wait_status(client, r.json()["id"])
     assert status["status"] == "completed"
     data = client.get(f"/api/runs/{status['id']}/data").json()
     kwargs = dict(overrides)
@@ -86,7 +76,7 @@ def test_scenario_run_over_http_equals_the_library_run(client, request_body, ove
 def test_ilc_run_reports_its_convergence_bound(client) -> None:
     r = client.post("/api/runs", json={"scenario": "4.1.6", "duration": 5.0, "output_rate": 50})
     assert r.status_code == 202, r.text
-    status = wait_done(client, r.json()["id"])
+    status = wait_status(client, r.json()["id"])
     assert status["status"] == "completed"
     bound = status["info"]["ilc_bound"]
     assert bound
@@ -107,6 +97,6 @@ def test_every_example_in_the_openapi_document_is_accepted(client) -> None:
             r = client.post(path, json=example)
             assert r.status_code in (200, 202), (path, example, r.text)
             if r.status_code == 202:
-                wait_done(client, r.json()["id"])
+                wait_status(client, r.json()["id"])
             checked += 1
     assert checked >= 12

@@ -14,7 +14,7 @@ from fastapi.testclient import TestClient
 from app.errors import FieldError, QueueFullError
 from app.main import create_app
 
-from .conftest import make_settings
+from .conftest import make_settings, wait_status
 
 # A run that takes many seconds of wall time: the ILC restarts its integration every 2.5 s.
 LONG = {"controller": "ilc_gravity", "duration": 3600.0, "output_rate": 10.0}
@@ -70,16 +70,6 @@ def concat_samples(events: list[dict]) -> dict[str, np.ndarray]:
 
 def as_float(value) -> np.ndarray:
     return np.array(json.loads(json.dumps(value).replace("null", "NaN")), dtype=float)
-
-
-def wait_status(client, run_id: str, statuses: set[str], timeout: float = 60.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        body = client.get(f"/api/runs/{run_id}").json()
-        if body["status"] in statuses:
-            return body
-        time.sleep(0.05)
-    raise AssertionError(f"run {run_id} never reached {statuses}: {body['status']}")
 
 
 def test_run_streamed_over_sse_matches_its_stored_data(runs_client) -> None:

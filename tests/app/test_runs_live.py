@@ -17,6 +17,8 @@ import pytest
 
 from tests.serving import serve
 
+from .conftest import wait_status
+
 ENV = {
     "UR5_SCENE_ENABLED": "false",
     "UR5_WORKERS": "1",
@@ -41,16 +43,6 @@ def sse_events(url: str, headers: dict | None = None) -> list[dict]:
     return [
         {"id": int(e["id"]), "event": e["event"], "data": json.loads(e["data"])} for e in events
     ]
-
-
-def wait_status(base: str, run_id: str, statuses: set[str], timeout: float = 60) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        body = httpx.get(f"{base}/api/runs/{run_id}").json()
-        if body["status"] in statuses:
-            return body
-        time.sleep(0.05)
-    raise AssertionError(f"{run_id}: {body['status']} never became {statuses}")
 
 
 def children(pid: int) -> set[int]:

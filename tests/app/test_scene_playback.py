@@ -19,6 +19,8 @@ from app.config import Settings
 from app.main import create_app
 from app.scene.playback import PlaybackError, clip_from_run
 
+from .conftest import wait_status
+
 RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
 
 
@@ -74,16 +76,6 @@ def test_clip_refuses_what_cannot_be_replayed(robot) -> None:
     assert clip_from_run("x", record, nan, robot).q_desired is None
 
 
-def wait_done(client, rid: str, timeout: float = 120.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        rec = client.get(f"/api/runs/{rid}").json()
-        if rec["status"] not in ("queued", "running"):
-            return rec
-        time.sleep(0.2)
-    raise AssertionError(f"run {rid} did not finish in {timeout} s")
-
-
 @pytest.fixture(scope="module")
 def app_client(tmp_path_factory):
     settings = Settings(
@@ -99,7 +91,7 @@ def test_scene_replays_a_run_started_over_rest(app_client, robot) -> None:
     r = client.post("/api/runs", json={"controller": "pd_gravity", "duration": 1.0})
     assert r.status_code == 202, r.text
     rid = r.json()["id"]
-    assert wait_done(client, rid)["status"] == "completed"
+    assert wait_status(client, rid, timeout=120.0)["status"] == "completed"
 
     r = client.post("/api/scene/playback", json={"run_id": rid})
     assert r.status_code == 200, r.text
@@ -165,7 +157,7 @@ def test_scene_run_button_launches_through_the_run_service(app_client) -> None:
     assert rid and rid not in before
     listed = {item["id"] for item in client.get("/api/runs").json()["items"]}
     assert rid in listed  # stored: the dashboard's history shows it
-    rec = wait_done(client, rid)
+    rec = wait_status(client, rid, timeout=120.0)
     assert rec["request"]["params"]["kp"] == 150.0
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
