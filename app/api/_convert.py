@@ -2,21 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
-
-
-def nested(a: NDArray[Any]) -> Any:
-    """``a`` as nested lists; NaN becomes ``None`` (JSON null)."""
-    if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
-        obj = a.astype(object)
-        obj[~np.isfinite(a)] = None
-        return obj.tolist()
-    return a.tolist()
 
 
 def quaternion_wxyz(T: NDArray[np.float64]) -> NDArray[np.float64]:

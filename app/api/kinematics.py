@@ -14,6 +14,7 @@ from fastapi import APIRouter
 
 from ur5core.errors import UR5Error
 
+from .._json import nested, plain
 from ..deps import RobotDep, SettingsDep
 from ..errors import FieldError
 from ..schemas import (
@@ -30,7 +31,7 @@ from ..schemas import (
     JointsBatchRequest,
     JointsRequest,
 )
-from ._convert import nested, pose_from_position_quaternion, quaternion_wxyz
+from ._convert import pose_from_position_quaternion, quaternion_wxyz
 
 router = APIRouter(prefix="/api", tags=["kinematics"])
 
@@ -172,7 +173,7 @@ async def singularity(body: JointsRequest, robot: RobotDep) -> dict[str, Any]:
 
     ``det J = s3 s5 a2 a3 (c2 a2 + c23 a3 + s234 d5)``.
     """
-    return _jsonable(robot.singularity(body.q).to_dict())
+    return plain(robot.singularity(body.q).to_dict())
 
 
 @router.post("/singularity/batch")
@@ -182,18 +183,4 @@ async def singularity_batch(
     """Singularity reports of a list of configurations (each field a list)."""
     check_batch(len(body.q), settings)
     report = robot.singularity(np.asarray(body.q))
-    return _jsonable({f.name: getattr(report, f.name) for f in dataclasses.fields(report)})
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return nested(value)
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
+    return plain({f.name: getattr(report, f.name) for f in dataclasses.fields(report)})

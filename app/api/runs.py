@@ -16,10 +16,10 @@ from fastapi import APIRouter, Depends, Header, Path, Query, Response
 from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
+from .._json import nested
 from ..deps import RequireToken, RunsDep
 from ..errors import NotFoundError
 from ..schemas import RunAccepted, RunPage, RunRequest, RunView
-from ._convert import nested
 
 router = APIRouter(prefix="/api/runs", tags=["runs"])
 

@@ -6,8 +6,8 @@ from typing import Any
 
 from fastapi import APIRouter, Path
 
+from .._json import plain
 from ..errors import NotFoundError
-from ..runs.spec import _plain
 
 router = APIRouter(prefix="/api/scenarios", tags=["scenarios"])
 
@@ -17,7 +17,7 @@ def _get(scenario_id: str) -> dict[str, Any]:
 
     if scenario_id not in scenarios.names():
         raise NotFoundError(f"no scenario {scenario_id!r}. Available: {list(scenarios.names())}")
-    return _plain(scenarios.get(scenario_id).to_dict())  # type: ignore[no-any-return]
+    return plain(scenarios.get(scenario_id).to_dict())  # type: ignore[no-any-return]
 
 
 @router.get("")

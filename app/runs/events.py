@@ -17,22 +17,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._json import nested
+
 __all__ = ["Event", "EventLog", "samples_json"]
-
-
-def _jsonable(a: NDArray[Any]) -> Any:
-    if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
-        obj = a.astype(object)
-        obj[~np.isfinite(a)] = None
-        return obj.tolist()
-    return a.tolist()
 
 
 def samples_json(start_index: int, arrays: dict[str, NDArray[Any]]) -> str:
     """The ``data`` of a ``samples`` event: ``{"start_index", "n", <signal>: [...]}``."""
     n = int(len(arrays["t"])) if "t" in arrays else 0
     payload: dict[str, Any] = {"start_index": int(start_index), "n": n}
-    payload.update({name: _jsonable(np.asarray(a)) for name, a in arrays.items()})
+    payload.update({name: nested(np.asarray(a)) for name, a in arrays.items()})
     return json.dumps(payload, allow_nan=False)
 
 

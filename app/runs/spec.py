@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._json import plain
 from ..errors import FieldError
 
 if TYPE_CHECKING:
@@ -185,7 +186,7 @@ def _field_of(message: str) -> list[str | int]:
 def _config(sim: Any) -> dict[str, Any]:
     """What the run will do, known before it starts (the Run's own config replaces it)."""
     ctrl = sim.controller
-    return _plain(
+    return plain(
         {
             "controller": ctrl.info.id,
             "params": ctrl.params.to_dict(),
@@ -246,32 +247,13 @@ def result_payload(run: Any) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
     result = {
         "status": str(getattr(run.status, "value", run.status)),
         "reason": getattr(run, "reason", None),
-        "metrics": _plain(metrics),
-        "info": _plain(getattr(run, "info", None) or {}),
-        "config": _plain(getattr(run, "config", None) or d.get("config") or {}),
-        "events": _plain(getattr(run, "events", None) or d.get("events") or []),
+        "metrics": plain(metrics),
+        "info": plain(getattr(run, "info", None) or {}),
+        "config": plain(getattr(run, "config", None) or d.get("config") or {}),
+        "events": plain(getattr(run, "events", None) or d.get("events") or []),
     }
     arrays = {k: np.asarray(v) for k, v in run.arrays().items()}
     return result, arrays
-
-
-def _plain(value: Any) -> Any:
-    """JSON-safe copy: numpy to Python, non-finite floats to None."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if hasattr(value, "to_dict"):
-        return _plain(value.to_dict())
-    if hasattr(value, "value") and isinstance(value.value, str):
-        return value.value
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def warm_up() -> None:
