@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from fastapi import APIRouter
+from numpy.typing import NDArray
+
+import ur5core
 
 from ..deps import RobotDep, SettingsDep
 from ..schemas import (
@@ -17,6 +22,18 @@ from .kinematics import check_batch
 router = APIRouter(prefix="/api", tags=["dynamics"])
 
 
+def _terms(
+    robot: ur5core.UR5, q: NDArray[np.float64], dq: NDArray[np.float64], ddq: NDArray[np.float64]
+) -> dict[str, Any]:
+    """M, C, g and tau of one state or a batch, as nested lists."""
+    return {
+        "M": robot.mass_matrix(q).tolist(),
+        "C": robot.coriolis(q, dq).tolist(),
+        "g": robot.gravity(q).tolist(),
+        "tau": robot.inverse_dynamics(q, dq, ddq).tolist(),
+    }
+
+
 # These are `async def` on purpose: they run on the event loop, one at a time, so the
 # Pinocchio workspace of `robot.dynamics` is never used by two threads at once.
 
@@ -25,12 +42,7 @@ router = APIRouter(prefix="/api", tags=["dynamics"])
 async def dynamics(body: DynamicsRequest, robot: RobotDep) -> DynamicsResponse:
     """M(q), C(q, dq), g(q) and tau = M ddq + C dq + g of the nominal UR5."""
     q, dq, ddq = (np.asarray(v, dtype=np.float64) for v in (body.q, body.dq, body.ddq))
-    return DynamicsResponse(
-        M=robot.mass_matrix(q).tolist(),
-        C=robot.coriolis(q, dq).tolist(),
-        g=robot.gravity(q).tolist(),
-        tau=robot.inverse_dynamics(q, dq, ddq).tolist(),
-    )
+    return DynamicsResponse(**_terms(robot, q, dq, ddq))
 
 
 @router.post("/dynamics/batch")
@@ -42,9 +54,4 @@ async def dynamics_batch(
     q = np.asarray(body.q, dtype=np.float64)
     dq = np.zeros_like(q) if body.dq is None else np.asarray(body.dq, dtype=np.float64)
     ddq = np.zeros_like(q) if body.ddq is None else np.asarray(body.ddq, dtype=np.float64)
-    return DynamicsBatchResponse(
-        M=robot.mass_matrix(q).tolist(),
-        C=robot.coriolis(q, dq).tolist(),
-        g=robot.gravity(q).tolist(),
-        tau=robot.inverse_dynamics(q, dq, ddq).tolist(),
-    )
+    return DynamicsBatchResponse(**_terms(robot, q, dq, ddq))
