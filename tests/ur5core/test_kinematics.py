@@ -89,6 +89,29 @@ def test_jacobian_matches_report_closed_form(robot, rng) -> None:
         )
 
 
+def _elementary_frames(p: ur5core.UR5Params, q: np.ndarray) -> np.ndarray:
+    """``T_base_i``, (7, 4, 4), as products of the elementary motions of the DH convention
+    ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` (not ur5core's fused link transform)."""
+
+    def rot(axis: int, angle: float) -> np.ndarray:
+        i, j = [k for k in range(3) if k != axis]
+        c, s = np.cos(angle), np.sin(angle)
+        R = np.eye(4)
+        R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+        return R
+
+    def trans(axis: int, dist: float) -> np.ndarray:
+        T = np.eye(4)
+        T[axis, 3] = dist
+        return T
+
+    out = [np.eye(4)]
+    for i in range(6):
+        link = rot(2, q[i] + p.theta_offset[i]) @ trans(2, p.d[i])
+        out.append(out[-1] @ link @ trans(0, p.a[i]) @ rot(0, p.alpha[i]))
+    return np.array(out)
+
+
 def test_generic_dh_fallback_matches_closed_form(rng) -> None:
     """A table without the UR layout takes the DH-product path; on the UR table both agree."""
     p = ur5core.UR5Params()
@@ -98,12 +121,12 @@ def test_generic_dh_fallback_matches_closed_form(rng) -> None:
     for i in range(1, 6):
         T = T @ A[:, i]
     np.testing.assert_allclose(kinematics.fk(p, qs), T, atol=1e-14)
-    # With offsets and a non-UR alpha the fallback is used and still matches the product.
-    p2 = p.replace(alpha=[np.pi / 2, 0.1, 0.0, np.pi / 2, -np.pi / 2, 0.0])
-    A = kinematics.dh_transforms(p2, qs)
-    T = A[:, 0]
-    for i in range(1, 6):
-        T = T @ A[:, i]
+    # With offsets and a non-UR alpha the fallback is used and matches the elementary product.
+    p2 = p.replace(
+        alpha=[np.pi / 2, 0.1, 0.0, np.pi / 2, -np.pi / 2, 0.0],
+        theta_offset=[0.3, -0.2, 0.1, 0.5, -0.4, 0.7],
+    )
+    T = np.array([_elementary_frames(p2, q)[6] for q in qs])
     np.testing.assert_allclose(kinematics.fk(p2, qs), T, atol=1e-14)
     np.testing.assert_allclose(kinematics.frames(p2, qs)[:, 6], T, atol=1e-14)
 
@@ -124,10 +147,10 @@ def test_theta_offset_is_added_to_q(rng) -> None:
 def test_frames_chain_the_dh_transforms(robot, rng) -> None:
     qs = rng.uniform(-np.pi, np.pi, size=(7, 6))
     F = robot.frames(qs)
-    A = kinematics.dh_transforms(robot.params, qs)
+    ref = np.array([_elementary_frames(robot.params, q) for q in qs])
     np.testing.assert_allclose(F[:, 0], np.broadcast_to(np.eye(4), (7, 4, 4)))
     for i in range(6):
-        np.testing.assert_allclose(F[:, i + 1], F[:, i] @ A[:, i], atol=1e-14)
+        np.testing.assert_allclose(F[:, i + 1], ref[:, i + 1], atol=1e-14)
 
 
 def test_large_batch_is_consistent(robot, rng) -> None:
