@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..errors import InvalidParameterError, UnknownNameError
+from ..errors import UnknownNameError
 from ..params import UR5Params
 from .base import (
     CartesianTarget,
@@ -128,6 +128,4 @@ def make(controller_id: str, *, model: UR5Params | None = None, **params: Any) -
         InvalidParameterError: unknown parameter name or a value of the wrong kind or range.
     """
     cls = _cls(controller_id)
-    if model is not None and not isinstance(model, UR5Params):
-        raise InvalidParameterError(f"model must be a UR5Params or None, got {model!r}")
-    return cls(cls.Params.create(params), model=model)
+    return cls(cls.Params.create(params), model=model)  # the constructor checks the model
