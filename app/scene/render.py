@@ -18,34 +18,20 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..api._convert import quaternion_wxyz
 from .model import RobotGeometry
 from .state import Level, SceneView
 
 if TYPE_CHECKING:
     import viser
 
-__all__ = ["GHOST_COLOR", "RobotDrawing", "matrix_to_wxyz", "tint"]
+__all__ = ["GHOST_COLOR", "RobotDrawing", "tint"]
 
 MAX_GHOSTS = 7
 GHOST_COLOR = (95, 145, 225)
 DESIRED_COLOR = (90, 200, 120)
 LEVEL_COLORS = {Level.CAUTION: (255, 165, 0), Level.DANGER: (230, 30, 30)}
 LEVEL_BLEND = {Level.OK: 0.0, Level.CAUTION: 0.55, Level.DANGER: 0.8}
-
-
-def matrix_to_wxyz(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions ``wxyz`` (w >= 0)."""
-    R = np.asarray(R, dtype=float)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    w = np.sqrt(np.maximum(0.0, 1.0 + m00 + m11 + m22)) / 2
-    x = np.sqrt(np.maximum(0.0, 1.0 + m00 - m11 - m22)) / 2
-    y = np.sqrt(np.maximum(0.0, 1.0 - m00 + m11 - m22)) / 2
-    z = np.sqrt(np.maximum(0.0, 1.0 - m00 - m11 + m22)) / 2
-    x = np.copysign(x, R[..., 2, 1] - R[..., 1, 2])
-    y = np.copysign(y, R[..., 0, 2] - R[..., 2, 0])
-    z = np.copysign(z, R[..., 1, 0] - R[..., 0, 1])
-    q = np.stack([w, x, y, z], axis=-1)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def _display_color(color: tuple[int, int, int]) -> tuple[int, int, int]:
@@ -122,7 +108,7 @@ class RobotDrawing:
 
     def pose_solid(self, frames: NDArray[np.float64]) -> None:
         """Pose the solid robot at DH frames (7, 4, 4)."""
-        wxyz = matrix_to_wxyz(frames[:, :3, :3])
+        wxyz = quaternion_wxyz(frames)
         for i, h in enumerate(self.link_frames):
             h.position = frames[i, :3, 3]
             h.wxyz = wxyz[i]
@@ -139,7 +125,7 @@ class RobotDrawing:
         scales = np.zeros(MAX_GHOSTS)
         if n:
             positions[:n] = frames[:n, :, :3, 3]
-            wxyzs[:n] = matrix_to_wxyz(frames[:n, :, :3, :3])
+            wxyzs[:n] = quaternion_wxyz(frames[:n])
             scales[:n] = 1.0
         for i, h in enumerate(self.ghosts):
             h.batched_positions = positions[:, i]

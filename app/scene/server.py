@@ -27,8 +27,9 @@ from numpy.typing import NDArray
 import ur5core
 from ur5core.singularity import velocity_ellipsoid
 
+from ..api._convert import pose_from_position_quaternion, quaternion_wxyz
 from .playback import Clip, PlaybackError, clip_from_run
-from .render import DESIRED_COLOR, LEVEL_COLORS, RobotDrawing, matrix_to_wxyz
+from .render import DESIRED_COLOR, LEVEL_COLORS, RobotDrawing
 from .state import Level, SceneState, SceneView
 
 __all__ = ["SceneServer", "free_port"]
@@ -52,17 +53,6 @@ def free_port(host: str = "127.0.0.1") -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
         return int(s.getsockname()[1])
-
-
-def _wxyz_to_matrix(wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
-    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def branch_labels() -> list[str]:
@@ -228,9 +218,7 @@ class SceneServer:
         def _(_event: Any) -> None:
             if self._syncing:
                 return
-            T = np.eye(4)
-            T[:3, :3] = _wxyz_to_matrix(np.asarray(self.gizmo.wxyz))
-            T[:3, 3] = np.asarray(self.gizmo.position)
+            T = pose_from_position_quaternion(self.gizmo.position, self.gizmo.wxyz)
             self.set_target(T, move_gizmo=False)
 
     def _build_overlays(self) -> None:
@@ -606,7 +594,7 @@ class SceneServer:
             try:
                 if move_target:
                     self.gizmo.position = view.target[:3, 3]
-                    self.gizmo.wxyz = matrix_to_wxyz(view.target[:3, :3])
+                    self.gizmo.wxyz = quaternion_wxyz(view.target)
                 for s, v in zip(self.sliders, np.degrees(view.q), strict=True):
                     s.value = round(float(v), 1)
                 self._sync_branch_dropdown(view)
@@ -677,7 +665,7 @@ class SceneServer:
             # Linear-velocity manipulability ellipsoid, drawn at 0.25 m per (m/s per rad/s).
             ell = velocity_ellipsoid(self.robot.params, q)
             self.ellipsoid.scale = tuple(0.25 * np.maximum(ell.semi_axes, 1e-4))
-            self.ellipsoid.wxyz = matrix_to_wxyz(ell.axes)
+            self.ellipsoid.wxyz = quaternion_wxyz(ell.axes)
             self.ellipsoid.position = frames[6, :3, 3]
             self.ellipsoid.visible = True
         else:

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.scene.render import GHOST_COLOR, matrix_to_wxyz, tint
+from app.api._convert import quaternion_wxyz
+from app.scene.render import GHOST_COLOR, tint
 from app.scene.server import SceneServer
 from app.scene.state import Level
 
@@ -35,13 +36,23 @@ def scene():
         s.stop()
 
 
-def test_matrix_to_wxyz_round_trips(rng) -> None:
+def test_scene_quaternions_round_trip() -> None:
     from scipy.spatial.transform import Rotation
 
+    # The scene poses its frames with the API's conversion: batches, and single rotations,
+    # half turns about axes with mixed signs included (e.g. a flange pointing down).
     R = Rotation.random(200, random_state=1).as_matrix()
-    q = matrix_to_wxyz(R)
+    half_turns = np.array(
+        [
+            [[1, 0, 0], [0, -1, 0], [0, 0, -1]],
+            [[0, -1, 0], [-1, 0, 0], [0, 0, -1]],
+            [[0, 0, -1], [0, -1, 0], [-1, 0, 0]],
+        ],
+        dtype=float,
+    )
+    q = np.concatenate([quaternion_wxyz(R), [quaternion_wxyz(Ri) for Ri in half_turns]])
     np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-12)
-    for Ri, qi in zip(R, q, strict=True):
+    for Ri, qi in zip(np.concatenate([R, half_turns]), q, strict=True):
         np.testing.assert_allclose(quat_to_matrix(qi), Ri, atol=1e-9)
 
 
