@@ -189,8 +189,11 @@ def fk(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     return T
 
 
-def _jacobian_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The geometric Jacobian of one configuration of the UR layout, with ``math``.
+def _jacobian_scalar(
+    params: UR5Params, q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Flange position (3,) and geometric Jacobian (6, 6) of one configuration of the UR
+    layout, with ``math`` (the position is a by-product: callers need not run FK too).
 
     Joint axes: z0 = (0, 0, 1); z1 = z2 = z3 = (s1, -c1, 0); z4 = s234 x1 - c234 z0;
     z5 = the tool axis. Origins: o1 = (0, 0, d1), o2 = o1 + a2 (c2 x1 + s2 z0),
@@ -233,7 +236,7 @@ def _jacobian_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.fl
     j5 = (c1 * ch + s1 * cl, s1 * ch - c1 * cl, cv)
     z1 = (s1, -c1, 0.0)
     z4 = (s234 * c1, s234 * s1, -c234)
-    return np.array(
+    return np.array([px, py, vp + d1]), np.array(
         [
             [-py, j2[0], j3[0], j4[0], j5[0], 0.0],
             [px, j2[1], j3[1], j4[1], j5[1], 0.0],
@@ -254,8 +257,19 @@ def jacobian(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     """
     q = as_joints(q)
     if q.ndim == 1 and _ur_structure(params):
-        return _jacobian_scalar(params, q)
+        return _jacobian_scalar(params, q)[1]
     return _jacobian_of_frames(frames(params, q))
+
+
+def _position_jacobian(
+    params: UR5Params, q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Flange position (3,) and geometric Jacobian (6, 6) of one trusted (6,) ``q``, with one
+    pass of the kinematics (the tool axis ``z`` is ``J[3:, 5]``)."""
+    if _ur_structure(params):
+        return _jacobian_scalar(params, q)
+    F = frames(params, q)
+    return F[6, :3, 3], _jacobian_of_frames(F)
 
 
 def _jacobian_of_frames(F: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_array, as_vector, positive
 from .errors import InvalidParameterError, ShapeError
-from .kinematics import fk, jacobian
+from .kinematics import _position_jacobian, fk
 from .params import UR5Params
 
 __all__ = [
@@ -303,10 +303,9 @@ def cartesian_dls(
         phi = s * theta
         zd = math.cos(phi) * z0 + math.sin(phi) * m_rot
         pd = p0 + s * dp
-        T = fk(params, q)
-        p, z = T[:3, 3], T[:3, 2]
-        J = jacobian(params, q)
+        p, J = _position_jacobian(params, q)
         Jv, Jw = J[:3], J[3:]
+        z = Jw[:, 5]
         e1 = _perpendicular(z)
         e2 = _cross(z, e1)
         J5 = np.vstack([Jv, e1 @ Jw, e2 @ Jw])
