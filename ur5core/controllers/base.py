@@ -91,16 +91,14 @@ class ParamInfo:
     def json_schema(self) -> dict[str, Any]:
         """The JSON Schema of this parameter's value."""
         desc = f"{self.description} [{self.unit}]" if self.unit else self.description
+        bounds = {
+            k: v for k, v in (("minimum", self.minimum), ("maximum", self.maximum)) if v is not None
+        }
         if self.kind in _VECTOR_LEN:
             n = _VECTOR_LEN[self.kind]
-            item: dict[str, Any] = {"type": "number"}
-            if self.minimum is not None:
-                item["minimum"] = self.minimum
-            if self.maximum is not None:
-                item["maximum"] = self.maximum
             return {
                 "type": "array",
-                "items": item,
+                "items": {"type": "number", **bounds},
                 "minItems": n,
                 "maxItems": n,
                 "default": list(self.default),
@@ -112,10 +110,7 @@ class ParamInfo:
             "description": desc,
         }
         if self.kind != "bool":
-            if self.minimum is not None:
-                schema["minimum"] = self.minimum
-            if self.maximum is not None:
-                schema["maximum"] = self.maximum
+            schema.update(bounds)
         return schema
 
     def validate(self, value: Any) -> Any:
