@@ -281,7 +281,7 @@ class RunService:
                 if run.final is not None and run.final["arrays"]:
                     return dict(run.final["arrays"])
                 return _concat(list(run.chunks))
-        if self.store.get(run_id) is None:
+        if not self.store.exists(run_id):
             return None
         return self.store.arrays(run_id) or {}
 
@@ -328,7 +328,7 @@ class RunService:
         with self._lock:
             if run_id in self._live:
                 return True
-        return self.store.get(run_id) is not None
+        return self.store.exists(run_id)
 
     async def stream(self, run_id: str, last_event_id: int = 0) -> AsyncIterator[Event]:
         """Events after ``last_event_id``: what was missed first, then live until the end."""

@@ -161,6 +161,12 @@ class RunStore:
             ).fetchone()
         return None if row is None else self._decode(row)
 
+    def exists(self, run_id: str) -> bool:
+        """Whether a row for ``run_id`` is stored (reads nothing else of it)."""
+        with self._lock:
+            row = self._db.execute("SELECT 1 FROM runs WHERE id=?", (run_id,)).fetchone()
+        return row is not None
+
     def arrays(self, run_id: str) -> dict[str, NDArray[Any]] | None:
         with self._lock:
             row = self._db.execute("SELECT arrays FROM runs WHERE id=?", (run_id,)).fetchone()
