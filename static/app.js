@@ -1360,17 +1360,12 @@ async function solveIk() {
   }
 }
 
-function branchLabels(s) {
-  const l = s.labels || s.branch || {};
-  return [l.shoulder ?? "—", l.wrist ?? "—", l.elbow ?? "—"];
-}
-
 function renderIk(res) {
   const out = $("#ik-result");
   out.textContent = "";
   const sols = res.solutions || [];
   const valid = sols.filter((s) => s.valid);
-  const nearestIdx = res.nearest_index ?? (typeof res.nearest === "number" ? res.nearest : res.nearest?.index);
+  const nearestIdx = res.nearest_index;
   if (!valid.length) {
     out.append(el("div", { class: "callout bad", "data-ik": "unreachable", text: "Unreachable: none of the eight branches reaches this pose (it lies outside the workspace or beyond the joint limits)." }));
   } else {
@@ -1386,7 +1381,7 @@ function renderIk(res) {
     el("th", { scope: "col", text: "" }));
   const body = el("tbody");
   for (const s of sols) {
-    const [sh, wr, elb] = branchLabels(s);
+    const { shoulder: sh, wrist: wr, elbow: elb } = s.labels;
     const row = el("tr", { class: s.valid ? "" : "invalid", "data-branch": String(s.index) });
     const use = el("button", { type: "button", class: "btn small", text: "Use", "aria-label": `Load solution ${s.index} into forward kinematics` });
     use.addEventListener("click", () => {
@@ -1417,7 +1412,7 @@ async function singularityReport(q) {
     return;
   }
   out.textContent = "";
-  const nearOf = (k) => Boolean(s[`near_${k}`] ?? (s.near && typeof s.near === "object" ? s.near[k] : false));
+  const nearOf = (k) => s[`near_${k}`];
   const num = (v, u) => (typeof v === "number" ? `${Number.isFinite(v) ? fmtNum(v) : "∞"}${u ? ` ${u}` : ""}` : "—");
   const factors = [
     ["shoulder", "Shoulder", "distance of the wrist centre from the shoulder-singular plane", s.shoulder, "m"],
@@ -1440,8 +1435,8 @@ async function singularityReport(q) {
     el("dt", { text: "manipulability √det(J Jᵀ)" }), el("dd", { text: num(s.manipulability) }),
     el("dt", { text: "condition number of J" }), el("dd", { text: num(s.condition) })));
   const nearList = factors.filter(([k]) => nearOf(k)).map(([, name]) => name.toLowerCase());
-  if (nearList.length || s.near === true) {
-    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near ${/^[aeiou]/.test(nearList[0] || "") ? "an" : "a"} ${nearList.join(" and ") || ""} singularity: the arm loses a direction of motion and joint velocities grow without bound along it.` }));
+  if (s.near) {
+    out.append(el("div", { class: "callout warn", "data-sing": "near", text: `Near ${/^[aeiou]/.test(nearList[0]) ? "an" : "a"} ${nearList.join(" and ")} singularity: the arm loses a direction of motion and joint velocities grow without bound along it.` }));
   } else {
     out.append(el("div", { class: "callout ok", "data-sing": "regular", text: "Regular configuration: no singularity nearby." }));
   }
