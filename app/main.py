@@ -60,7 +60,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(
         title="UR5 Studio",
-        version="0.1.0",
+        version=ur5core.__version__,
         description="Kinematics, dynamics and control of the Universal Robots UR5.",
         lifespan=lifespan,
         docs_url=None,  # served below from local files
