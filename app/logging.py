@@ -21,7 +21,6 @@ __all__ = [
     "AccessLogMiddleware",
     "JsonFormatter",
     "TextFormatter",
-    "configure_logging",
     "log_config",
 ]
 
@@ -118,13 +117,6 @@ def log_config(level: str = "info", fmt: str = "text") -> dict[str, Any]:
             "websockets": {"level": "WARNING"},
         },
     }
-
-
-def configure_logging(level: str = "info", fmt: str = "text") -> None:
-    """Apply :func:`log_config` to this process."""
-    import logging.config
-
-    logging.config.dictConfig(log_config(level, fmt))
 
 
 class AccessLogMiddleware:
