@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
-import os
 import socket
 import sys
 
 from pydantic import ValidationError
 
-from .config import get_settings
+from .config import Settings
 from .logging import log_config
 
 _GRACEFUL_SHUTDOWN = 2.0  # [s] for open connections (event streams) after SIGTERM
@@ -20,15 +19,11 @@ _GRACEFUL_SHUTDOWN = 2.0  # [s] for open connections (event streams) after SIGTE
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    if args.host is not None:
-        os.environ["UR5_HOST"] = args.host
-    if args.port is not None:
-        os.environ["UR5_PORT"] = str(args.port)
-    if args.scene_port is not None:
-        os.environ["UR5_SCENE_PORT"] = str(args.scene_port)
-    get_settings.cache_clear()
+    # The options override UR5_* (pydantic-settings ranks init arguments above the
+    # environment); passed as typed, so an error quotes the value the user gave.
+    options = {"host": args.host, "port": args.port, "scene_port": args.scene_port}
     try:
-        settings = get_settings()
+        settings = Settings(**{k: str(v) for k, v in options.items() if v is not None})
     except ValidationError as exc:  # a bad UR5_* value or option: say which, no traceback
         for err in exc.errors():
             name = "UR5_" + "_".join(str(part) for part in err["loc"]).upper()

@@ -87,7 +87,7 @@ def test_serve_with_a_bad_setting_says_which_and_exits_2(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     for key in ("UR5_PORT", "UR5_SCENE_PORT", "UR5_HOST", "UR5_LOG_LEVEL"):
-        monkeypatch.setenv(key, "")  # recorded, so undone afterwards: even what serve sets
+        monkeypatch.setenv(key, "")  # recorded, so undone afterwards
         monkeypatch.delenv(key)
     for key, value in env.items():
         monkeypatch.setenv(key, value)
