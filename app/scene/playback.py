@@ -16,9 +16,10 @@ import ur5core
 
 __all__ = ["Clip", "PlaybackError", "clip_from_run"]
 
-# Names the run service may use for the desired joint positions and the Cartesian target.
-_DESIRED_KEYS = ("qd", "q_d", "q_des", "q_desired")
-_TARGET_KEYS = ("p_d", "p_des", "x_d")
+# The desired joints and the Cartesian target: ur5core.simulation's arrays "qd" and "p_d";
+# for a run without them, the controller parameters of the same names (or "qf").
+_DESIRED_KEYS = ("qd",)
+_TARGET_KEYS = ("p_d",)
 
 
 class PlaybackError(ur5core.UR5Error):
