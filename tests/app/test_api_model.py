@@ -158,5 +158,7 @@ def test_dynamics_matches_ur5core_and_the_equation_of_motion(client, robot, rng)
     np.testing.assert_allclose(batch["tau"][1], robot.gravity(q), atol=1e-12)
 
 
-def test_robot_is_the_default_model(robot) -> None:
+def test_robot_is_the_default_model(client, robot) -> None:
+    # the service's model and this file's reference are both the nominal UR5
+    assert client.app.state.robot.params == ur5core.UR5Params()
     assert robot.params == ur5core.UR5Params()
