@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
@@ -109,7 +110,11 @@ def test_readme_nginx_snippet_proxies_dashboard_api_and_scene(tmp_path) -> None:
         assert scene.content == direct.content
 
         # The websocket at the page's URL without its trailing slash, as the client opens it.
-        first = asyncio.run(_scene_handshake(f"ws://127.0.0.1:{listen}/scene"))
+        # A thread of its own: Playwright's sync API may have left an event loop running in
+        # this one when the browser tests ran first.
+        with ThreadPoolExecutor(1) as pool:
+            url = f"ws://127.0.0.1:{listen}/scene"
+            first = pool.submit(asyncio.run, _scene_handshake(url)).result()
         assert len(first) > 0
     finally:
         nginx.terminate()
