@@ -5,7 +5,9 @@ the kernel spec is written here with ``sys.executable``, so that no ``python3`` 
 of the user or of the system (another Python, without ``ur5core``) can be picked instead,
 and a first cell added to the run checks that the kernel's ``sys.prefix`` is ours. The
 kernel's runtime and IPython folders are temporary. A failing cell fails the test with
-that cell's source and error. The notebooks are committed without outputs.
+that cell's source and error. The notebooks are committed without outputs. nbclient,
+nbformat and ipykernel come with the ``test`` extra (imported, not skipped: a missing one
+is an error, never a silent skip).
 """
 
 from __future__ import annotations
@@ -15,15 +17,12 @@ import re
 import sys
 from pathlib import Path
 
+import nbclient
+import nbformat
 import pytest
-
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-pytest.importorskip("ipykernel")
-
-from jupyter_client.kernelspec import KernelSpecManager  # noqa: E402
-from jupyter_client.manager import AsyncKernelManager  # noqa: E402
-from nbclient.exceptions import CellExecutionError  # noqa: E402
+from jupyter_client.kernelspec import KernelSpecManager
+from jupyter_client.manager import AsyncKernelManager
+from nbclient.exceptions import CellExecutionError
 
 TUTORIALS = Path(__file__).resolve().parents[2] / "docs" / "tutorials"
 # The site's navigation lists these names (mkdocs.yml).
