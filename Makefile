@@ -45,7 +45,7 @@ chromium:
 		exit 1; \
 	fi
 
-# The reverse-proxy test runs the README's nginx snippet (tests/deploy/test_reverse_proxy.py).
+# The reverse-proxy test runs docs/deployment.md's nginx snippet (tests/deploy/test_reverse_proxy.py).
 nginx:
 	@if [ -x "$(NGINX)" ]; then :; \
 	elif [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \

@@ -164,10 +164,10 @@ def main() -> int:
         "8 IK branches + ur5core.collision (one call)", t_our8, N_POSES, t_ref8, "<= 500 us"
     )
 
-    # How loaded is this machine? The same single-pose IK that the README quotes
+    # How loaded is this machine? The same single-pose IK that docs/performance.md quotes
     # (17.4 us on the shared 2-core machine at load average ~6).
     (t_ik,) = best_of(lambda: [ik.ik(params, Tk) for Tk in Tp], rounds=3)
-    row("scale: ur5core.ik, one pose per call", t_ik, N_POSES, None, "README: 17.4 us")
+    row("scale: ur5core.ik, one pose per call", t_ik, N_POSES, None, "docs/performance.md: 17.4 us")
 
     Q = rng.uniform(-np.pi, np.pi, (N_BATCH, 6))
     t_ref_b, t_our_b = best_of(

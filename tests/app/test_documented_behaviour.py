@@ -11,7 +11,7 @@ from app.main import create_app
 
 from .conftest import wait_status
 
-# The README (Deployment, Settings) and DESIGN.md document these; a user relies on them.
+# docs/deployment.md (Settings) and DESIGN.md document these; a user relies on them.
 DOCUMENTED_MAX_DURATION = 60.0  # [s]
 DOCUMENTED_MAX_OUTPUT_RATE = 2000.0  # [Hz]
 

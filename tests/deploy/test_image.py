@@ -154,7 +154,8 @@ def containers(engine: Engine, image: str) -> Iterator[Containers]:
 
 @pytest.fixture(scope="module")
 def service(containers: Containers) -> Container:
-    """The image as the README runs it (a named volume on /data), with room for long runs."""
+    """The image as docs/deployment.md runs it (a named volume on /data), with room for long
+    runs."""
     c = containers.run("main", containers.volume("data"), env=LONG_RUN_ENV)
     seconds = containers.wait_healthy_api(c, within=60)
     print(f"\n/api/health ok {seconds:.1f} s after docker run")

@@ -1,5 +1,6 @@
 """Operations without a subprocess: /api/health's store and workers (and its "degraded"
-answer), the offline API docs, the log line formats, and the README's settings table."""
+answer), the offline API docs, the log line formats, and the settings table of
+docs/deployment.md."""
 
 from __future__ import annotations
 
@@ -128,14 +129,14 @@ def test_log_formats_keep_every_field() -> None:
     }
 
 
-def _readme_settings_table() -> dict[str, str]:
-    deployment = ROOT.joinpath("README.md").read_text().split("\n## Deployment\n", 1)[1]
+def _documented_settings_table() -> dict[str, str]:
+    deployment = ROOT.joinpath("docs", "deployment.md").read_text(encoding="utf-8")
     rows = re.findall(r"^\| `(UR5_[A-Z_]+)` \| ([^|]+) \|", deployment, re.M)
     return {name: default.strip() for name, default in rows}
 
 
-def test_every_setting_is_in_the_readme_with_its_default() -> None:
-    table = _readme_settings_table()
+def test_every_setting_is_in_the_deployment_page_with_its_default() -> None:
+    table = _documented_settings_table()
     expected = {}
     for name, field in Settings.model_fields.items():
         default = field.get_default(call_default_factory=True)

@@ -1,5 +1,5 @@
-"""The README's nginx snippet, run for real in front of ``ur5 serve``: the dashboard, the
-API, the scene page and the scene's websocket all work through the proxy."""
+"""The nginx snippet of docs/deployment.md, run for real in front of ``ur5 serve``: the
+dashboard, the API, the scene page and the scene's websocket all work through the proxy."""
 
 from __future__ import annotations
 
@@ -25,10 +25,10 @@ pytestmark = pytest.mark.slow
 NGINX = os.environ.get("UR5_NGINX") or shutil.which("nginx") or "/usr/sbin/nginx"
 
 
-def readme_nginx_snippet() -> str:
-    deployment = ROOT.joinpath("README.md").read_text().split("\n## Deployment\n", 1)[1]
+def documented_nginx_snippet() -> str:
+    deployment = ROOT.joinpath("docs", "deployment.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```nginx\n(.*?)```", deployment, re.S)
-    assert len(blocks) == 1, "the Deployment section should hold one nginx snippet"
+    assert len(blocks) == 1, "docs/deployment.md should hold one nginx snippet"
     return blocks[0]
 
 
@@ -67,7 +67,7 @@ async def _scene_handshake(url: str) -> bytes:
     return first if isinstance(first, bytes) else first.encode()
 
 
-def test_readme_nginx_snippet_proxies_dashboard_api_and_scene(tmp_path) -> None:
+def test_documented_nginx_snippet_proxies_dashboard_api_and_scene(tmp_path) -> None:
     served = serve(
         tmp_path / "data", {"UR5_SCENE_PUBLIC_URL": "/scene/"}, log_path=tmp_path / "serve.log"
     )
@@ -75,7 +75,7 @@ def test_readme_nginx_snippet_proxies_dashboard_api_and_scene(tmp_path) -> None:
     prefix = tmp_path / "nginx"
     (prefix / "tmp").mkdir(parents=True)
     conf = prefix / "nginx.conf"
-    conf.write_text(nginx_conf(readme_nginx_snippet(), listen, served.port, served.scene_port))
+    conf.write_text(nginx_conf(documented_nginx_snippet(), listen, served.port, served.scene_port))
     cmd = [NGINX, "-p", str(prefix), "-e", "stderr", "-c", str(conf)]
     check = subprocess.run([*cmd, "-t"], capture_output=True, text=True, check=False)
     assert check.returncode == 0, check.stderr

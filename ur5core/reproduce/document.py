@@ -99,8 +99,8 @@ _STIFFNESS = (
 )
 _SPEED = (
     "**Speed.** Every scenario runs faster than real time; `benchmarks/simulation.py` "
-    "measures wall times, real-time factors and dynamics evaluations (figures in the "
-    "README).\n"
+    "measures wall times, real-time factors and dynamics evaluations (figures in "
+    "[Performance](performance.md)).\n"
 )
 
 #: The sections of the Details part, in order; each gives its summary rows and its text.
