@@ -35,14 +35,19 @@ it. Note that the UR zero pose ``q = 0`` hangs the wrist below the mounting plan
 
 **Signed distance.** ``min_distance`` is the smallest pair distance [m]; it is negative when
 shapes overlap (coal's EPA penetration depth of the hulls). ``colliding`` means some pair is
-closer than ``margin`` (0 by default: overlapping). GJK stops at coal's tolerance and
-warm-starts from the previous query, so repeated values agree to about 1e-5 m.
+closer than ``margin`` (0 by default: overlapping). GJK/EPA run to 1e-10, so a value
+depends on the configuration only (to about 1e-11 m), not on what was checked before.
+
+**Speed.** Bounding capsules prune the pairs: only the pairs that can be the closest (or
+closer than ``margin``) are computed on the hulls, see :mod:`ur5core._collision_check`.
+``min_distance``, ``closest``, ``witness``, ``colliding`` and ``pairs`` are exact;
+``distances`` (every pair) is computed on first access.
 """
 
 from __future__ import annotations
 
 import math
-import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -51,6 +56,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._collision_check import Checker
 from ._validation import as_joints
 from .errors import InvalidParameterError
 from .params import UR5Params, cached_per_params
@@ -225,18 +231,28 @@ class Collision:
         closest: (...,) int index into ``pair_names`` of the pair achieving ``min_distance``.
         witness: (..., 2, 3) the closest points of that pair, on its first and on its second
             body, in the base frame [m] (inside the other body when penetrating).
-        distances: (..., P) signed distance of every checked pair [m].
         pair_names: the P checked pairs as (body, body) names (links, "floor", box names).
         margin: the clearance below which a pair counts as colliding [m].
+        bounds: (..., P) per pair, its signed distance where it was computed (every pair
+            closer than ``max(min_distance, margin)``, the floor pairs) and a lower bound of
+            at least that elsewhere [m].
+        distances: (..., P) signed distance of every checked pair [m], computed on first
+            access (the pairs ``bounds`` only bounds cost one coal call each).
     """
 
     colliding: NDArray[np.bool_]
     min_distance: NDArray[np.float64]
     closest: NDArray[np.intp]
     witness: NDArray[np.float64]
-    distances: NDArray[np.float64]
     pair_names: tuple[tuple[str, str], ...]
     margin: float
+    bounds: NDArray[np.float64]
+    _complete: Callable[[], NDArray[np.float64]] = field(repr=False)
+
+    @cached_property
+    def distances(self) -> NDArray[np.float64]:
+        """Signed distance of every checked pair (..., P) [m]."""
+        return self._complete()
 
     @cached_property
     def pairs(self) -> Any:
@@ -255,7 +271,8 @@ class Collision:
 
     def pairs_of(self, n: int) -> tuple[tuple[str, str], ...]:
         """``pairs`` of configuration ``n`` of the flattened batch (row-major)."""
-        d = self.distances.reshape(-1, len(self.pair_names))[n]
+        # Exact below the margin: every pair closer than the margin was computed.
+        d = self.bounds.reshape(-1, len(self.pair_names))[n]
         hit = np.flatnonzero(d < self.margin)
         if hit.size:
             order = hit[np.argsort(d[hit], kind="stable")].tolist()
@@ -285,71 +302,6 @@ def _convex(vertices: NDArray[np.float64]) -> Any:
     return coal.Convex(points, triangles)
 
 
-class _Checker:
-    """The geometry of one (params, environment) and its Pinocchio workspace.
-
-    ``pin.computeDistances`` writes into one ``GeometryData``: a lock serialises callers.
-    """
-
-    def __init__(self, params: UR5Params, environment: Environment) -> None:
-        import coal
-        import pinocchio as pin
-
-        from .dynamics import build_model
-
-        self.model = build_model(params)
-        self.data = self.model.createData()
-        gm = pin.GeometryModel()
-        for i, (name, hull) in enumerate(zip(LINK_NAMES, link_hulls(), strict=True)):
-            if i == 0:
-                joint, placement = 0, pin.SE3.Identity()
-            else:  # the frame "link{i}" of build_model is DH frame i
-                frame = self.model.frames[self.model.getFrameId(f"link{i}")]
-                joint, placement = frame.parentJoint, frame.placement
-            gm.addGeometryObject(pin.GeometryObject(name, joint, placement, _convex(hull)))
-        pairs = [(i, j) for i in range(7) for j in range(i + 2, 7) if (i, j) not in _NEVER]
-        if environment.floor_z is not None:
-            plane = coal.Halfspace(np.array([0.0, 0.0, 1.0]), environment.floor_z)
-            floor = gm.addGeometryObject(pin.GeometryObject(FLOOR, 0, pin.SE3.Identity(), plane))
-            pairs += [(i, floor) for i in range(1, 7)]
-        for box in environment.boxes:
-            pose = pin.SE3(box.rotation(), np.array(box.center))
-            k = gm.addGeometryObject(pin.GeometryObject(box.name, 0, pose, coal.Box(*box.size)))
-            pairs += [(i, k) for i in range(7)]
-        for i, j in pairs:
-            gm.addCollisionPair(pin.CollisionPair(i, j))
-        self.geometry = gm
-        self.geometry_data = pin.GeometryData(gm)
-        names = [g.name for g in gm.geometryObjects]
-        self.pair_names = tuple((names[i], names[j]) for i, j in pairs)
-        # Live references into the workspace: reading them avoids re-wrapping every call.
-        self.results = list(self.geometry_data.distanceResults)
-        self.lock = threading.Lock()
-        self._distances = pin.computeDistances
-
-    def run(
-        self, Q: NDArray[np.float64]
-    ) -> tuple[list[list[float]], list[int], list[float], list[Any]]:
-        """Of the trusted rows of ``Q`` (N, 6): the pair distances (N lists of P), the index of
-        the closest pair, its distance, and its two witness points (N, each 2 (3,) arrays)."""
-        model, data, gm, gd = self.model, self.data, self.geometry, self.geometry_data
-        results, distances = self.results, self._distances
-        rows: list[list[float]] = []
-        closest: list[int] = []
-        nearest: list[float] = []
-        witness: list[Any] = []
-        with self.lock:
-            for q in Q:
-                k = distances(model, data, gm, gd, q)  # FK + placements + all pairs; argmin
-                row = [r.min_distance for r in results]
-                rows.append(row)
-                nearest.append(row[k])
-                r = results[k]
-                witness.append((r.getNearestPoint1(), r.getNearestPoint2()))
-                closest.append(k)
-        return rows, closest, nearest, witness
-
-
 _DEFAULT = Environment()
 # Wrist 1 and wrist 3 are kept apart by wrist 2 (only q5 moves them relative to each other;
 # their meshes stay >= 13 mm apart for every q5, checked by the tests): always "closest" and
@@ -357,18 +309,28 @@ _DEFAULT = Environment()
 _NEVER = {(4, 6)}
 
 
+_LINK_PAIRS = [(i, j) for i in range(7) for j in range(i + 2, 7) if (i, j) not in _NEVER]
+
+
 @cached_per_params
-def _checkers(params: UR5Params) -> dict[Environment, _Checker]:
+def _checkers(params: UR5Params) -> dict[Environment, Checker]:
     return {}
 
 
-def _checker(params: UR5Params, environment: Environment) -> _Checker:
+_last: list[Any] = [(None, None, None)]  # (params, environment, checker) of the last call
+
+
+def _checker(params: UR5Params, environment: Environment) -> Checker:
+    last_params, last_env, last = _last[0]
+    if last_params is params and last_env is environment:  # hashing an Environment costs
+        return last
     cache = _checkers(params)
     checker = cache.get(environment)
     if checker is None:
         if len(cache) >= 16:  # a few environments in use at a time; rebuilding is ~10 ms
             cache.clear()
-        checker = cache[environment] = _Checker(params, environment)
+        checker = cache[environment] = Checker(params, environment, _LINK_PAIRS)
+    _last[0] = (params, environment, checker)
     return checker
 
 
@@ -404,17 +366,16 @@ def collision(
         raise InvalidParameterError(f"margin must be a finite number [m], got {margin!r}")
     checker = _checker(params, environment)
     batch = q.shape[:-1]
+    Q = q.reshape(-1, 6)
+    values, exact, closest, dmin, witness = checker.run(Q, margin)
     P = len(checker.pair_names)
-    rows, closest, nearest, witness = checker.run(q.reshape(-1, 6))
-    D = np.array(rows, dtype=np.float64).reshape(batch + (P,))
-    k = np.array(closest, dtype=np.intp).reshape(batch)
-    dmin = np.array(nearest, dtype=np.float64).reshape(batch)
     return Collision(
-        colliding=dmin < margin,
-        min_distance=dmin,
-        closest=k,
-        witness=np.array(witness, dtype=np.float64).reshape(batch + (2, 3)),
-        distances=D,
+        colliding=(dmin < margin).reshape(batch),
+        min_distance=dmin.reshape(batch),
+        closest=closest.reshape(batch),
+        witness=witness.reshape(batch + (2, 3)),
         pair_names=checker.pair_names,
         margin=margin,
+        bounds=values.reshape(batch + (P,)),
+        _complete=lambda: checker.complete(Q, values, exact).reshape(batch + (P,)),
     )
