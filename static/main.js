@@ -15,6 +15,7 @@ import { runRequestSchema } from "./api.js";
 import { notify } from "./notices.js";
 import { initAnalysis } from "./panels/analysis.js";
 import { loadCatalog } from "./panels/catalog.js";
+import { initEnvironment } from "./panels/environment.js";
 import { initForm } from "./panels/form.js";
 import { initHistory } from "./panels/history.js";
 import { initIdentification } from "./panels/identification.js";
@@ -30,6 +31,7 @@ import { initTabs, showView } from "./tabs.js";
 async function main() {
   // Tabs first: a view is on screen before the panels that draw into it hear of it.
   initTabs();
+  initEnvironment();
   initForm();
   initLive();
   initMetrics();

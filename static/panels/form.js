@@ -8,6 +8,7 @@ import { makeField, nestDotted, plainSchema, readFields, schemaLeaves } from "..
 import { renderLaw } from "../law.js";
 import { reportError } from "../notices.js";
 import { controllerTitle, store } from "../state.js";
+import { environmentBody, isDefaultEnvironment } from "./environment.js";
 
 /** [Hz] output grid of runs launched here: 100 samples per second draw smoothly (the
  * simulation itself is error-controlled). */
@@ -200,6 +201,13 @@ function collect() {
     r.firstBad.focus();
     return null;
   }
+  const environment = environmentBody();
+  if (!environment) {
+    box.hidden = false;
+    box.textContent = "Not launched: fix the highlighted box fields of the environment first.";
+    $("#run-env-details").open = true;
+    return null;
+  }
   box.hidden = true;
   const params = Object.fromEntries(paramFields.map((f) => [f.name, r.values[f.name]]));
   const sc = store.state.draft.scenario;
@@ -215,6 +223,7 @@ function collect() {
     const changed = plantFields.some((f) => f.group === g && !nominal(f));
     if (changed) body[g] = value;
   }
+  if (!isDefaultEnvironment()) body.environment = environment; // else the server's default: the same
   return withModel(body);
 }
 

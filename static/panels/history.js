@@ -6,6 +6,7 @@ import { finalErrorSummary, fmtDate, fmtMetric, fmtNum, metricHeading, shortId }
 import { notify, reportError } from "../notices.js";
 import { PLOT_CONFIG, RUN_COLORS, overlayLayout, overlaySeries } from "../plots.js";
 import { controllerTitle, store } from "../state.js";
+import { setEnvironment } from "./environment.js";
 
 const LIVE = new Set(["queued", "running"]);
 const PAGE = 15;
@@ -27,8 +28,9 @@ function updateOverlayButton() {
 function openRun(r) {
   const id = r.id;
   const ctrl = runController(r);
-  // The form shows the run's controller with the run's parameters.
+  // The form shows the run's controller with the run's parameters, and its environment.
   if (store.state.controllers.some((c) => c.id === ctrl)) store.set({ draft: { controller: ctrl, params: r.config.params } });
+  if (r.config?.environment) setEnvironment(r.config.environment);
   store.set({ view: "control", shown: { id } });
 }
 

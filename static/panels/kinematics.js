@@ -3,6 +3,7 @@
 import { fk, ik, singularity } from "../api.js";
 import { $, el, showFailure } from "../dom.js";
 import { collisionState, fmtNum, ikFamilies } from "../format.js";
+import { environmentBody, environmentText, onEnvironmentChange } from "./environment.js";
 import { makeField, readFields } from "../forms.js";
 import { notify, reportError } from "../notices.js";
 
@@ -133,10 +134,20 @@ async function solveIk() {
     $("#ik-result").textContent = "";
     return;
   }
-  const body = { position, quaternion_wxyz: quaternion.map((v) => v / nrm), collision_free: freeOnly };
+  const environment = environmentBody();
+  if (!environment) {
+    const box = $("#ik-summary");
+    box.hidden = false;
+    box.textContent = "Fix the highlighted box fields of the environment first.";
+    $("#ik-env-details").open = true;
+    lastIk = null; // the solutions shown were checked against another environment
+    $("#ik-result").textContent = "";
+    return;
+  }
+  const body = { position, quaternion_wxyz: quaternion.map((v) => v / nrm), collision_free: freeOnly, environment };
   if (lastFk) body.q_ref = lastFk.q;
   try {
-    lastIk = await ik(body);
+    lastIk = { ...(await ik(body)), environment };
     renderIk(lastIk);
   } catch (err) {
     lastIk = null;
@@ -188,7 +199,7 @@ function renderIk(res) {
   if (!res.n_valid) {
     out.append(el("div", { class: "callout bad", "data-ik": "unreachable", text: "Unreachable: none of the eight branches reaches this pose (it lies outside the workspace or beyond the joint limits)." }));
   } else {
-    out.append(el("div", { class: "callout ok", "data-ik": "reachable", text: `${res.n_valid} of 8 branches reach this pose; ${res.n_free} of them free of collision (with itself and the floor at the base's mounting plane; convex hulls of UR's collision meshes).` }));
+    out.append(el("div", { class: "callout ok", "data-ik": "reachable", text: `${res.n_valid} of 8 branches reach this pose; ${res.n_free} of them free of collision (with itself${res.environment.floor_z === null && !res.environment.boxes.length ? "" : ` and ${environmentText(res.environment)}`}; convex hulls of UR's collision meshes).` }));
     const families = ikFamilies(res.solutions);
     const wrist = res.solutions.some((x) => x.valid && Math.abs(Math.sin(x.q[4])) < 1e-6);
     if (families.length < res.n_valid || wrist) {
@@ -265,4 +276,12 @@ export function initKinematics() {
     solveIk();
   });
   $("#fk-to-ik").addEventListener("click", useFkPose);
+  // The table shows the branches' states in the environment on screen: solved again when
+  // it changes (a burst of keystrokes once).
+  let pending = null;
+  onEnvironmentChange(() => {
+    if (!lastIk && !$("#ik-summary").textContent.includes("environment")) return;
+    clearTimeout(pending);
+    pending = setTimeout(solveIk, 150);
+  });
 }

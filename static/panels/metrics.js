@@ -3,6 +3,7 @@
 import { $, el } from "../dom.js";
 import { fmtMetric, fmtNum, ilcVerdict, metricHeading, metricKeys, metricLabel } from "../format.js";
 import { store } from "../state.js";
+import { environmentDetail } from "./environment.js";
 
 const INFO_LABELS = {
   solver: "Integrator",
@@ -124,6 +125,9 @@ function renderRunInfo(root, view) {
     const ul = el("ul", { class: "small mono events" });
     for (const e of others.slice(0, 50)) ul.append(el("li", { text: `t = ${fmtNum(e.t)} s · ${e.kind}` }));
     root.append(ul);
+  }
+  if (view.config) {
+    root.append(el("p", { class: "small", "data-run-environment": "", text: `Contact check against: ${environmentDetail(view.config.environment)}.` }));
   }
   if (Object.keys(info).length) renderSolverInfo(root, info);
 }

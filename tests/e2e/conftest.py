@@ -91,3 +91,14 @@ def screenshot(page, name: str) -> Path:
     path = SCREENSHOT_DIR / f"{name}.png"
     page.screenshot(path=str(path), full_page=True)
     return path
+
+
+def solve_ik(page, position, quaternion) -> None:
+    """On the Kinematics view: angles in rad, the pose typed in, IK solved and shown."""
+    page.check("#unit-rad", force=True)
+    for i, v in enumerate(position):
+        page.locator("#ik-pos input").nth(i).fill(str(v))
+    for i, v in enumerate(quaternion):
+        page.locator("#ik-quat input").nth(i).fill(str(v))
+    page.click("#ik-form button[type=submit]")
+    page.wait_for_selector('[data-ik="reachable"]')

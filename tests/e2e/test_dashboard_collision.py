@@ -12,7 +12,7 @@ import pytest
 
 from tests.ur5core.collision_reference import lowest_moving_vertex
 
-from .conftest import SCREENSHOT_DIR
+from .conftest import SCREENSHOT_DIR, solve_ik
 
 pytestmark = pytest.mark.e2e
 
@@ -51,13 +51,7 @@ def solutions(page) -> list[list[float]]:
 
 def test_ik_table_shows_collisions_and_hides_them_on_request(opened) -> None:
     page = opened("kinematics")
-    page.check("#unit-rad", force=True)
-    for i, v in enumerate(POSITION):
-        page.locator("#ik-pos input").nth(i).fill(str(v))
-    for i, v in enumerate(QUATERNION):
-        page.locator("#ik-quat input").nth(i).fill(str(v))
-    page.click("#ik-form button[type=submit]")
-    page.wait_for_selector('[data-ik="reachable"]')
+    solve_ik(page, POSITION, QUATERNION)
     floor = [through_the_floor(q) for q in solutions(page)]
     assert sum(floor) == 4  # the upper arm goes through the floor on four branches
     cells = page.locator(".ik-table tbody tr td[data-collision]")
