@@ -2,8 +2,10 @@
 
 The reference ("coal direct") is what a Python user of coal would write: the same convex
 hulls, floor half-space and boxes, placed by ``ur5core.kinematics.frames`` (computed once,
-outside the timing), one ``coal.distance`` call per pair. Ours is ``ur5core.collision``
-(validation, forward kinematics, every pair, the result object).
+outside the timing), one ``coal.distance`` call per pair at coal's default tolerance
+(1e-6). Ours is ``ur5core.collision`` (validation, forward kinematics, the capsule bounds of
+every pair, the exact hull distances, to 1e-10, of the pairs a bound does not rule out, the
+result object); the sanity check reads ``distances``, which computes every pair.
 
 Prints per-configuration times and ratios for:
   * one full check (14 link pairs + 6 floor pairs + 2 boxes x 7 links = 34 pairs), target

@@ -172,7 +172,9 @@ class Checker:
         if nf:
             k_best = values.index(best, L, L + nf)
         best_result = results[k_best] if nf else None
-        candidates = sorted(self.bound_idx, key=values.__getitem__)
+        # only a bound below the floor's distance can matter: sort those
+        cut = max(best, margin) + _GJK_SLACK
+        candidates = sorted([m for m in self.bound_idx if values[m] < cut], key=values.__getitem__)
         distance, gm, gd, exact_k = (
             self.pin.computeDistance,
             self.geometry,
