@@ -38,6 +38,7 @@ from .api import (
 from .config import Settings, get_settings
 from .errors import BodyLimitMiddleware, install_exception_handlers
 from .hardening import AllowHeaderMiddleware, HeadMiddleware, SecurityHeadersMiddleware
+from .jobs import JobTable
 from .logging import AccessLogMiddleware
 from .runs.service import RunService
 from .schemas import MAX_BATCH
@@ -63,6 +64,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.runs.start()
         app.state.studies = StudyService(settings)  # Dask starts on the first study
         app.state.studies.start()
+        app.state.identification_jobs = JobTable(settings.queue_size)
         try:  # build the Pinocchio model before the first request
             app.state.robot.mass_matrix([0.0] * 6)
         except Exception:  # noqa: BLE001 (a warm-up; the endpoints report real errors)
@@ -89,6 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if app.state.scene is not None:
                 app.state.scene.stop()
             app.state.studies.stop()
+            app.state.identification_jobs.shutdown()
             app.state.runs.stop()
 
     app = FastAPI(

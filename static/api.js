@@ -135,6 +135,39 @@ export const controllers = () => get("/api/controllers", "Loading the controller
 /** POST /api/identification: design, experiment, estimates (value, std, true) and validation. */
 export const identification = (body) => post("/api/identification", body, "Identifying");
 
+/** POST /api/identification/jobs: the same as a background job → {id, status, progress,
+ * stage, urls: {self}}; GET urls.self until status is "done" ({result}: the body of
+ * POST /api/identification) or "failed" ({error: {status: 422 | 500, detail}}). */
+export const identificationJob = (body) => post("/api/identification/jobs", body, "Queueing the identification");
+export const identificationJobStatus = (url) => get(url, "Following the identification");
+
+/** Queue an identification job and poll it every `every` ms, calling onProgress(fraction,
+ * stage) on each answer; resolves with the result, throws an ApiError for a failed job (a
+ * 422's fields named as for a refused request). */
+export async function runIdentificationJob(body, onProgress, every = 250) {
+  let job = await identificationJob(body);
+  for (;;) {
+    onProgress(job.progress, job.stage);
+    if (job.status === "done") return job.result;
+    if (job.status === "failed") {
+      const { status, detail } = job.error;
+      if (Array.isArray(detail)) {
+        const fields = detail.map((d) => ({ path: describeLoc(d.loc), msg: d.msg }));
+        const lines = fields.map((f) => (f.path.length ? `${f.path.join(".")}: ${f.msg}` : f.msg));
+        throw new ApiError(`Identifying was refused (${status}): ${lines.join("; ")}`, status, fields);
+      }
+      throw new ApiError(`Identifying failed (${status}): ${detail}`, status);
+    }
+    await new Promise((resolve) => setTimeout(resolve, every));
+    job = await identificationJobStatus(job.urls.self);
+  }
+}
+
+/** POST /api/identification/import: {recording: {content, name, format, torque,
+ * torque_constants}, validation?, processing, method} → the body of POST /api/identification
+ * (no true values, no design). */
+export const identificationImport = (body) => post("/api/identification/import", body, "Identifying from the file");
+
 /** The report's experiments: {id, section, title, controller, params, duration, q0, model,
  * plant, description, report_says, notes}[] in the report's order. */
 export const scenarios = () => get("/api/scenarios", "Loading the experiments");

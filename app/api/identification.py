@@ -13,21 +13,25 @@ run in the thread pool.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends, HTTPException, Path, Request
+from fastapi.responses import JSONResponse
 
 from ur5core import UR5Params
 from ur5core import identification as idn
 from ur5core.errors import UR5Error
 from ur5core.regressor import base_parameters
 
+from ..deps import RequireToken
 from ..errors import FieldError
+from ..jobs import JobTable, Report
 from ..runs.spec import _params, _variation
 from ..schemas.identification import (
     SERIES_POINTS,
     IdentificationImportRequest,
+    IdentificationJob,
     IdentificationRequest,
     IdentificationResponse,
     IdentifiedParameter,
@@ -35,8 +39,20 @@ from ..schemas.identification import (
     ValidationSeries,
 )
 from ..schemas.links import link_params
+from .runs import queued_responses
 
 router = APIRouter(prefix="/api", tags=["identification"])
+
+
+def get_jobs(request: Request) -> JobTable:
+    """The app's job table (made in the lifespan: ``queue_size`` waiting jobs, like runs)."""
+    jobs = getattr(request.app.state, "identification_jobs", None)
+    if jobs is None:  # only outside the lifespan (an app that was never started)
+        raise HTTPException(503, "the identification jobs are not running")
+    return jobs  # type: ignore[no-any-return]
+
+
+JobsDep = Annotated[JobTable, Depends(get_jobs)]
 
 
 def _plant(body: IdentificationRequest) -> Any:
@@ -136,26 +152,72 @@ def _response(result: Any, val: Any, *, true: Any = None, design: Any = None,
     )
 
 
-@router.post("/identification")
-def identification(body: IdentificationRequest) -> IdentificationResponse:
-    """Design an excitation (condition number vs random designs), simulate the experiment on
-    the plant, identify the base parameters and friction (with standard deviations and the
-    error against the plant's true values) and validate on a second trajectory."""
+def _identify(body: IdentificationRequest, report: Report | None = None) -> IdentificationResponse:
+    """The whole pipeline; ``report(fraction, stage)`` follows it (the design is ~80 %)."""
+    say = report or (lambda _f, _s: None)
     plant = _plant(body)
     ex = body.excitation
     design_args = {"harmonics": ex.harmonics, "period": ex.period, "n_samples": ex.n_samples,
                    "n_random": ex.n_random}  # fmt: skip
-    design = idn.excitation(plant, max_iterations=ex.max_iterations, seed=ex.seed, **design_args)
+    say(0.0, "design")
+    design = idn.excitation(plant, max_iterations=ex.max_iterations, seed=ex.seed,
+                            progress=lambda f: say(0.8 * f, "design"), **design_args)  # fmt: skip
+    say(0.8, "experiment")
     data = _experiment(design.trajectory, plant, body, 0)
+    say(0.88, "identify")
     result = idn.identify(data, plant, method=body.method)
     true = np.concatenate(
         [base_parameters(plant).values, plant.friction_viscous, plant.friction_coulomb]
     )
     val = None
     if body.validate_on == "second_trajectory":
+        say(0.92, "validate")
         other = idn.excitation(plant, max_iterations=0, seed=ex.seed + 1, **design_args)
         val = idn.validate(result, _experiment(other.trajectory, plant, body, 1))
     return _response(result, val, true=true, design=design)
+
+
+@router.post("/identification")
+def identification(body: IdentificationRequest) -> IdentificationResponse:
+    """Design an excitation (condition number vs random designs), simulate the experiment on
+    the plant, identify the base parameters and friction (with standard deviations and the
+    error against the plant's true values) and validate on a second trajectory. Synchronous:
+    ``POST /api/identification/jobs`` runs the same in the background with progress."""
+    return _identify(body)
+
+
+@router.post(
+    "/identification/jobs",
+    status_code=202,
+    dependencies=[RequireToken],
+    responses=queued_responses(IdentificationJob, "poll urls.self"),
+)
+def identification_job(body: IdentificationRequest, jobs: JobsDep) -> JSONResponse:
+    """``POST /api/identification`` as a background job (:mod:`app.jobs`): answers 202 with
+    the job's id; ``GET /api/identification/jobs/{id}`` gives its status, progress and
+    stage, and, once done, the same body as the synchronous route (``result``) or the error
+    (``error``: ``status`` 422 with ``detail`` naming the field, or 500)."""
+    _plant(body)  # the plant's 422s before queueing
+
+    def work(report: Report) -> Any:
+        return _identify(body, report).model_dump(mode="json")
+
+    view = _job_view(jobs.submit("identification", work))
+    return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
+
+
+@router.get("/identification/jobs/{job_id}", responses={200: {"model": IdentificationJob}})
+def identification_job_status(
+    job_id: Annotated[str, Path(max_length=64)], jobs: JobsDep
+) -> dict[str, Any]:
+    """A job's status (``queued``, ``running``, ``done``, ``failed``), progress in [0, 1],
+    stage (``design``, ``experiment``, ``identify``, ``validate``) and, when finished, its
+    ``result`` or ``error``."""
+    return _job_view(jobs.get(job_id))
+
+
+def _job_view(view: dict[str, Any]) -> dict[str, Any]:
+    return {**view, "urls": {"self": f"/api/identification/jobs/{view['id']}"}}
 
 
 def _imported(f: RecordingFile, processing: Any, field: str) -> Any:

@@ -39,15 +39,20 @@ def _existing(run_id: RunId, runs: RunsDep) -> str:
 ExistingRun = Annotated[str, Depends(_existing)]
 
 
+def queued_responses(model: Any, follow: str) -> dict[int | str, dict[str, Any]]:
+    """The documented answers of a route that queues work: 202, 422, 429."""
+    return {
+        202: {"model": model, "description": f"queued; {follow}"},
+        422: {"description": "a field is invalid (detail[].loc names it)"},
+        429: {"description": "the queue is full; retry after Retry-After seconds"},
+    }
+
+
 @router.post(
     "",
     status_code=202,
     dependencies=[RequireToken],
-    responses={
-        202: {"model": RunAccepted, "description": "queued; follow it at urls.events"},
-        422: {"description": "a field is invalid (detail[].loc names it)"},
-        429: {"description": "the queue is full; retry after Retry-After seconds"},
-    },
+    responses=queued_responses(RunAccepted, "follow it at urls.events"),
 )
 def create_run(body: RunRequest, runs: RunsDep) -> JSONResponse:
     """Launch a run: a scenario of the report (``{"scenario": "4.1.2"}``, other fields

@@ -15,6 +15,7 @@ __all__ = [
     "ExcitationSpec",
     "FrictionSpec",
     "IdentificationImportRequest",
+    "IdentificationJob",
     "IdentificationRequest",
     "IdentificationResponse",
     "IdentifiedParameter",
@@ -43,10 +44,10 @@ class ExcitationSpec(Model):
     the expensive step: ``max_iterations = 0`` keeps the best random draw."""
 
     harmonics: int = Field(3, ge=1, le=8, description="Fourier harmonics per joint")
-    period: float = Field(6.0, gt=0.5, le=60.0, description="base period = experiment length [s]")
+    period: float = Field(10.0, gt=0.5, le=60.0, description="base period = experiment length [s]")
     n_samples: int = Field(40, ge=10, le=200, description="samples per period of the design")
-    max_iterations: int = Field(10, ge=0, le=100, description="SLSQP iterations")
-    n_random: int = Field(3, ge=1, le=20, description="random draws (start and comparison)")
+    max_iterations: int = Field(60, ge=0, le=100, description="SLSQP iterations")
+    n_random: int = Field(5, ge=1, le=20, description="random draws (start and comparison)")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="seeds the design")
 
     @model_validator(mode="after")
@@ -185,3 +186,21 @@ class IdentificationResponse(BaseModel):
     model_fit_error: float = Field(
         description="largest relative deviation of the model's base parameters from the estimates"
     )
+
+
+class IdentificationJob(BaseModel):
+    """A background identification (``POST /api/identification/jobs``): poll ``urls.self``."""
+
+    id: str
+    kind: str = Field(description="identification")
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float = Field(description="fraction done in [0, 1]")
+    stage: str = Field(description="queued, design, experiment, identify, validate, done, failed")
+    created: float = Field(description="Unix time [s]")
+    started: float | None = None
+    finished: float | None = None
+    result: IdentificationResponse | None = Field(None, description="once done")
+    error: dict[str, object] | None = Field(
+        None, description="once failed: {status: 422 | 500, detail}"
+    )
+    urls: dict[str, str]

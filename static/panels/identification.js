@@ -1,14 +1,14 @@
-// The Identification view: POST /api/identification (excitation design, simulated
-// experiment, estimates with their standard deviations, validation), as a table and the
-// torque-prediction plot (panels/idnplot.js).
-import { identification } from "../api.js";
-import { $, el, isNarrow, showFailure } from "../dom.js";
-import { fmtNum } from "../format.js";
+// The Identification view: an identification job (POST /api/identification/jobs: excitation
+// design, simulated experiment, estimates with their standard deviations, validation) with
+// its progress, then the tables (panels/idnresult.js) and the torque-prediction plot
+// (panels/idnplot.js); the import form is panels/idnimport.js.
+import { runIdentificationJob } from "../api.js";
+import { $, el, isNarrow } from "../dom.js";
 import { showView } from "../tabs.js";
 import { useModel } from "./form.js";
+import { initIdentificationImport } from "./idnimport.js";
+import { summary, table, whileBusy } from "./idnresult.js";
 import { torquePlot } from "./idnplot.js";
-
-const sci = (x) => (x === null || x === undefined ? "—" : Number(x).toExponential(3));
 
 /** The request of the form: a payload on the plant, noise on or off, the design's effort. */
 function requestOf(form) {
@@ -25,30 +25,20 @@ function requestOf(form) {
   return body;
 }
 
-function summary(r) {
-  const ratio = r.validation_ratio_to_floor;
-  const rows = [
-    ["Condition number (optimized design)", fmtNum(r.condition)],
-    ["Condition number (random designs, median)", `${fmtNum(r.condition_random)} (${r.improvement.toFixed(1)}× worse)`],
-    ["Samples identified on", String(r.n_samples)],
-    ["Identified M(q) positive definite on the data", r.positive_definite ? "yes" : "no"],
-    ["Residual noise per joint [N·m]", r.sigma.map(sci).join(", ")],
-    ["Validation RMS / noise floor (second trajectory)", ratio ? ratio.map((x) => x.toFixed(3)).join(", ") : "—"],
-  ];
-  return el("table", { class: "data", id: "idn-summary" },
-    el("tbody", {}, ...rows.map(([k, v]) => el("tr", {}, el("th", { text: k }), el("td", { text: v })))));
-}
+const STAGES = { queued: "Waiting for a free worker", starting: "Starting", design: "Designing the excitation",
+  experiment: "Simulating the experiment", identify: "Identifying", validate: "Validating on a second trajectory", done: "Done" };
 
-function table(r) {
-  const head = el("tr", {}, ...["parameter", "identified", "σ", "σ [%]", "true", "error / σ"].map((h) => el("th", { text: h })));
-  const body = r.parameters.map((p) => el("tr", { "data-name": p.name },
-    el("td", { class: "mono small", text: p.name }),
-    el("td", { text: sci(p.value) }),
-    el("td", { text: sci(p.std) }),
-    el("td", { text: p.rel_std === null ? "—" : p.rel_std.toFixed(2) }),
-    el("td", { text: sci(p.true) }),
-    el("td", { text: p.std > 0 ? (p.error / p.std).toFixed(2) : "—" })));
-  return el("div", { class: "table-wrap" }, el("table", { class: "data", id: "idn-table" }, el("thead", {}, head), el("tbody", {}, ...body)));
+/** A progress bar and its stage, updated by the job's polls. */
+function progressNode() {
+  const bar = el("progress", { id: "idn-progress", max: "1", value: "0" });
+  const label = el("span", { class: "muted small", id: "idn-stage", text: STAGES.queued });
+  const node = el("div", { class: "idn-progress" }, bar, label);
+  const update = (fraction, stage) => {
+    bar.value = fraction;
+    bar.dataset.stage = stage;
+    label.textContent = `${STAGES[stage] ?? stage}… ${Math.round(100 * fraction)} %`;
+  };
+  return { node, update };
 }
 
 /** "Use this model": the consistent standard-parameter set as the Control form's model. */
@@ -69,22 +59,16 @@ export function initIdentification() {
   const out = $("#idn-result");
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
-    const button = form.querySelector("button[type=submit]");
-    button.disabled = true;
-    out.dataset.state = "busy";
-    out.textContent = "Designing the excitation, simulating the experiment, identifying…";
-    try {
-      const r = await identification(requestOf(form));
+    const progress = progressNode();
+    out.textContent = "";
+    out.append(progress.node);
+    await whileBusy(form, out, async () => {
+      const r = await runIdentificationJob(requestOf(form), progress.update);
       out.textContent = "";
       const plot = torquePlot(r, isNarrow());
-      out.append(summary(r), useButton(r, requestOf(form)), ...(plot ? [plot.node] : []), table(r));
+      out.append(summary(r), useButton(r, requestOf(form)), ...(plot ? [plot.node] : []), table(r, "idn-table"));
       if (plot) plot.draw();
-      out.dataset.state = "done";
-    } catch (err) {
-      showFailure(out, err.message);
-      out.dataset.state = "failed";
-    } finally {
-      button.disabled = false;
-    }
+    });
   });
+  initIdentificationImport();
 }

@@ -152,6 +152,18 @@ def test_queue_full_answers_429_with_retry_after(runs_client) -> None:
         ({"controller": "pd", "params": {"kp": 1e12}}, ["body", "params", "kp"]),
         ({"controller": "pd", "params": {"qd": [0.0] * 5}}, ["body", "params", "qd"]),
         ({"controller": "pd", "params": {"kp": "high"}}, ["body", "params", "kp"]),
+        (
+            {"controller": "adaptive_slotine_li", "params": {"gamma_weights": [1.0] * 35}},
+            ["body", "params", "gamma_weights"],
+        ),
+        (
+            {"controller": "adaptive_gravity", "params": {"gamma_weights": [1.0] * 35 + [-1.0]}},
+            ["body", "params", "gamma_weights"],
+        ),
+        (
+            {"controller": "adaptive_slotine_li", "params": {"gamma_weights": [0.0] * 36}},
+            ["body", "params", "gamma_weights"],
+        ),
         ({"controller": "nope"}, ["body", "controller"]),
         ({"scenario": "9.9.9"}, ["body", "scenario"]),
         ({"controller": "pd", "duration": 4000.0}, ["body", "duration"]),

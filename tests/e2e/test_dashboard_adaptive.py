@@ -67,18 +67,28 @@ def test_identification_tab_shows_estimates_against_the_true_parameters(live_ser
 
     posts: list = []
     page.on("request", lambda r: posts.append(r) if r.method == "POST" and
-            r.url.endswith("/api/identification") else None)  # fmt: skip
+            r.url.endswith("/api/identification/jobs") else None)  # fmt: skip
+    polls: list = []
+    page.on("response", lambda r: polls.append(r.json()) if r.request.method == "GET" and
+            "/api/identification/jobs/" in r.url else None)  # fmt: skip
     page.goto(f"{live_server.url}/#identification")
     page.wait_for_selector("body[data-ready=true]", timeout=30_000)
     assert page.locator("#view-identification").is_visible()
     page.fill("#idn-payload", "2")
     page.fill("#idn-iterations", "3")
-    with page.expect_response(lambda r: r.url.endswith("/api/identification"),
+    with page.expect_response(lambda r: r.url.endswith("/api/identification/jobs"),
                               timeout=120_000) as answer:  # fmt: skip
         page.click("#idn-form button[type=submit]")
-    page.wait_for_selector('#idn-result[data-state="done"]', timeout=120_000)
+    assert answer.value.status == 202
+    # the job's progress is shown while it runs: a bar whose value the polls set
+    page.wait_for_selector("#idn-progress", timeout=30_000)
+    page.wait_for_selector('#idn-result[data-state="done"]', timeout=180_000)
     assert len(posts) == 1
-    api = answer.value.json()
+    job = httpx.get(live_server.url + answer.value.json()["urls"]["self"], timeout=30).json()
+    assert job["status"] == "done" and job["progress"] == 1.0
+    progress = [p["progress"] for p in polls]
+    assert progress == sorted(progress) and progress[-1] == 1.0
+    api = job["result"]
     body = posts[0].post_data_json
     assert body["plant"] == {"payload": {"mass": 2}} and body["excitation"]["max_iterations"] == 3
     rows = page.locator("#idn-table tbody tr")
@@ -145,7 +155,7 @@ def test_a_negative_payload_is_the_servers_error_not_the_bare_arm(live_server, p
     page.goto(f"{live_server.url}/#identification")
     page.wait_for_selector("body[data-ready=true]", timeout=30_000)
     page.fill("#idn-payload", "-1")
-    with page.expect_response(lambda r: r.url.endswith("/api/identification"),
+    with page.expect_response(lambda r: r.url.endswith("/api/identification/jobs"),
                               timeout=60_000) as answer:  # fmt: skip
         page.click("#idn-form button[type=submit]")
     assert answer.value.status == 422

@@ -85,7 +85,7 @@ def test_regressor_derivatives_match_finite_differences(rng):
 def test_closed_loop_jacobian_matches_finite_differences(cid, rng):
     """The stiff solver's analytic Jacobian of dy/dt, y = (q, dq, theta_hat) (48 states),
     against central differences of the right-hand side, mid-move, off the reference."""
-    ctrl = controllers.make(cid, model=WRONG)
+    ctrl = controllers.make(cid, model=WRONG, gamma_weights=np.geomspace(0.1, 10.0, 36))
     q0 = np.zeros(6)
     ctrl.reset(q0, np.zeros(6))
     loop = ClosedLoop(PAYLOAD, ctrl, torque_limits=False, sampled=False)
@@ -114,15 +114,27 @@ def _slotine_li_lyapunov(run, ctrl, plant):
     s = run.dqd + p.lam * run.e - run.dq
     M = RigidBodyModel(plant).mass_matrix(run.q)
     theta_tilde = run.extras["theta_hat"] - base_parameters(plant).values
-    V = 0.5 * np.einsum("ni,nij,nj->n", s, M, s) + 0.5 * np.sum(theta_tilde**2, 1) / p.gamma
+    gamma = p.gamma * np.asarray(p.gamma_weights)  # the diagonal of Gamma, from the params
+    V = 0.5 * np.einsum("ni,nij,nj->n", s, M, s) + 0.5 * np.sum(theta_tilde**2 / gamma, 1)
     return V, p.kd * np.sum(s**2, 1)
 
 
-@pytest.mark.parametrize("plant", [P, PAYLOAD], ids=["scaled_model", "payload_and_scaled"])
-def test_slotine_li_lyapunov_function_never_increases(plant):
+#: A diagonal Gamma spanning four decades (seeded): the Lyapunov identity holds only if the
+#: law adapts each parameter with its own weight.
+WEIGHTS = tuple(np.random.default_rng(11).uniform(-2.0, 2.0, 36).tolist())
+
+
+@pytest.mark.parametrize(
+    ("plant", "weights"),
+    [(P, None), (PAYLOAD, None), (PAYLOAD, tuple(10.0**w for w in WEIGHTS))],
+    ids=["scaled_model", "payload_and_scaled", "payload_diagonal_gamma"],
+)
+def test_slotine_li_lyapunov_function_never_increases(plant, weights):
     """Along the 4.2 move with 4.2.3's wrong model (and an unknown 2 kg payload) V is
-    non-increasing up to the integration tolerance, and V(t) - V(0) = -int s^T K_D s dt."""
-    ctrl = controllers.make("adaptive_slotine_li", model=WRONG)
+    non-increasing up to the integration tolerance, and V(t) - V(0) = -int s^T K_D s dt;
+    also with a per-parameter Gamma (V's Gamma^-1 from the weights, not from the law)."""
+    extra = {} if weights is None else {"gamma_weights": weights}
+    ctrl = controllers.make("adaptive_slotine_li", model=WRONG, **extra)
     run = simulate(UR5(), ctrl, duration=3.0, plant=plant)
     assert run.status.value == "completed"
     assert run.extras["theta_hat"].shape == (run.t.shape[0], 36)
@@ -167,6 +179,16 @@ def test_slotine_li_final_error_where_fbl_pd_keeps_an_offset(payload):
     e_ada = float(np.abs(ada.e[-1]).max())
     assert e_fbl > 1e-2
     assert e_ada <= 1e-4, e_ada
+
+
+@pytest.mark.parametrize("cid", ["adaptive_slotine_li", "adaptive_gravity"])
+def test_gamma_weights_must_be_36_positive_numbers(cid):
+    for bad in ([1.0] * 35, [1.0] * 35 + [0.0], [1.0] * 35 + [-1.0], [1.0] * 35 + [np.nan]):
+        with pytest.raises(InvalidParameterError, match="gamma_weights"):
+            controllers.make(cid, gamma_weights=bad)
+    w = np.linspace(0.5, 2.0, 36)
+    ctrl = controllers.make(cid, gamma=3.0, gamma_weights=w)
+    np.testing.assert_allclose(ctrl.gain, 3.0 * w)
 
 
 def test_adaptive_laws_refuse_another_geometry():

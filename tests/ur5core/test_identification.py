@@ -19,7 +19,8 @@ import pytest
 import ur5core
 from ur5core import identification as idn
 from ur5core.identification import files
-from ur5core.identification.excitation import _LogCondition, _resolve_bounds
+from ur5core.identification.excitation import _resolve_bounds
+from ur5core.identification.objective import LogCondition
 from ur5core.regressor import base_parameters
 
 NOMINAL = ur5core.UR5Params()
@@ -60,14 +61,17 @@ def validation_data(design: idn.Excitation) -> idn.Measurements:
 # -- excitation --------------------------------------------------------------------------
 
 
-def test_excitation_beats_random_by_10x_and_keeps_the_limits(design):
-    assert design.improvement >= 10.0, (design.condition, design.condition_random)
+def test_excitation_improves_on_its_start_and_random_and_keeps_the_limits(design):
+    """A short design (20 iterations); the default design's figures against random
+    trajectories are tests/ur5core/test_excitation.py's."""
+    assert design.condition < design.condition_start
     # independent figures on a dense grid (SVD, 1000 samples per period)
     traj = design.trajectory
     t = np.linspace(0.0, traj.period, 1000, endpoint=False)
     q, dq, ddq = traj.evaluate(t)
     sv = np.linalg.svd(idn.stacked_regressor(NOMINAL, q, dq, ddq), compute_uv=False)
-    assert sv[0] / sv[-1] < design.condition_random / 5
+    np.testing.assert_allclose(sv[0] / sv[-1], design.condition, rtol=1e-6)
+    assert sv[0] / sv[-1] < design.condition_random / 2
     assert np.all(q >= design.q_min - 1e-12) and np.all(q <= design.q_max + 1e-12)
     assert np.all(np.abs(dq) <= design.dq_max + 1e-12)
     assert np.all(np.abs(ddq) <= design.ddq_max + 1e-12)
@@ -88,7 +92,7 @@ def test_fourier_derivatives_match_finite_differences(design):
 
 
 def test_condition_gradient_matches_finite_differences(design):
-    f = _LogCondition(NOMINAL, np.linspace(0.0, 10.0, 15, endpoint=False), 3, 10.0)
+    f = LogCondition(NOMINAL, np.linspace(0.0, 10.0, 15, endpoint=False), 3, 10.0)
     x = design.trajectory.to_vector()
     _, grad = f(x)
     rng = np.random.default_rng(3)

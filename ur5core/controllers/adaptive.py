@@ -31,8 +31,12 @@ removes the offset that the velocity part leaves at rest (``K_P e = Y_g theta_ti
 The laws use the rigid-body part of the dynamics only: the model's armature and friction
 are not estimated (a plant with them is outside the Lyapunov argument).
 
-Gains are scalars on every joint / parameter: ``Lambda = lam I`` [1/s], ``K_D = kd I``
-[N m s/rad], ``Gamma = gamma I`` (units of the parameters squared per N m rad).
+Gains: ``Lambda = lam I`` [1/s], ``K_D = kd I`` [N m s/rad] on every joint, and a diagonal
+``Gamma = gamma diag(gamma_weights)`` (units of the parameters squared per N m rad): the
+scalar ``gamma`` times one positive weight per base parameter (default all 1, ``gamma I``),
+so that parameters of very different sizes (a link mass and a wrist inertia) adapt at
+comparable relative rates. The weights must be positive (Gamma positive definite, as the
+Lyapunov function's ``Gamma^-1`` needs) and 36 (one per base parameter).
 """
 
 from __future__ import annotations
@@ -72,6 +76,17 @@ def _partials(f: Callable[[F64], F64], x: F64) -> F64:
     return np.column_stack(cols)
 
 
+def _gamma_weights() -> Any:
+    return param(
+        (1.0,) * _N_BASE,
+        "vector36",
+        1e-9,
+        1e6,
+        "",
+        "positive weights w of Gamma = gamma diag(w), one per base parameter",
+    )
+
+
 def _gamma(default: float) -> Any:
     return param(
         default,
@@ -90,6 +105,7 @@ class SlotineLiParams(ControllerParams):
     lam: float = param(10.0, "float", 0.0, 1e4, "1/s", "Lambda: dq_r = dqd + Lambda (qd - q)")
     kd: float = param(50.0, "float", 0.0, 1e4, "N m s/rad", "K_D on s = dq_r - dq")
     gamma: float = _gamma(2.0)
+    gamma_weights: tuple[float, ...] = _gamma_weights()
     qf: tuple[float, ...] = _qf()
     move_duration: float = _move()
 
@@ -101,6 +117,7 @@ class AdaptiveGravityParams(ControllerParams):
     kp: float = _kp()
     kd: float = _kd()
     gamma: float = _gamma(20.0)
+    gamma_weights: tuple[float, ...] = _gamma_weights()
     eps: float = param(20.0, "float", 0.0, 1e3, "1/s", "weight eps of e in the adaptation law")
     qd: tuple[float, ...] = _qd()
 
@@ -118,6 +135,12 @@ class _Adaptive(Controller):
                 f"the adaptive laws need a model with the UR5's {_N_BASE} base parameters; "
                 f"this model's geometry has {self.regressor.n}"
             )
+
+    @property
+    def gain(self) -> F64:
+        """(n,) the diagonal of Gamma: ``gamma * gamma_weights``."""
+        p: Any = self.params
+        return p.gamma * np.asarray(p.gamma_weights)
 
     def initial_state(self, q0: F64, dq0: F64) -> F64:
         """(n,) ``theta_hat(0)``: the base parameters of the controller's model."""
@@ -190,7 +213,7 @@ class AdaptiveSlotineLi(_Adaptive, Tracking):
 
     def state_derivative(self, t: float, q: F64, dq: F64, z: F64) -> F64:
         _, _, s, Y = self._signals(t, q, dq)
-        return self.params.gamma * (Y.T @ s)
+        return self.gain * (Y.T @ s)
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         """Exact: ``d(Y theta_hat)`` from RNEA derivatives, chained through ``dq_r(q)`` and
@@ -236,7 +259,7 @@ class AdaptiveGravity(_Adaptive, Regulation):
 
     def state_derivative(self, t: float, q: F64, dq: F64, z: F64) -> F64:
         p = self.params
-        return p.gamma * (self.regressor.gravity(q).T @ (p.eps * (self._qd - q) - dq))
+        return self.gain * (self.regressor.gravity(q).T @ (p.eps * (self._qd - q) - dq))
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         """Exact: ``d(Y_g theta_hat)/dq`` is the gravity gradient of the estimate."""
@@ -246,10 +269,9 @@ class AdaptiveGravity(_Adaptive, Regulation):
 
     def state_jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         """dq partial exact (``-Gamma Y_g^T``); q partial by central differences."""
-        p = self.params
         n = self.n_states
         zq = _partials(lambda x: self.state_derivative(t, x, dq, z), q)
-        zdq = -p.gamma * self.regressor.gravity(q).T
+        zdq = -self.gain[:, None] * self.regressor.gravity(q).T
         return zq, zdq, np.zeros((n, n))
 
 

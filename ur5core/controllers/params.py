@@ -30,10 +30,11 @@ from ..errors import InvalidParameterError, UR5Error
 __all__ = ["ControllerParams", "ParamInfo", "ParamKind", "param"]
 
 F64 = NDArray[np.float64]
-#: The kinds of parameter values: scalars, or vectors of 6 (joint space) or 3 (task space).
-ParamKind = Literal["float", "int", "bool", "vector6", "vector3"]
+#: The kinds of parameter values: scalars, or vectors of 6 (joint space), 3 (task space) or
+#: 36 (one per base parameter of the UR5's geometry, e.g. the adaptive laws' Gamma).
+ParamKind = Literal["float", "int", "bool", "vector6", "vector3", "vector36"]
 
-_VECTOR_LEN = {"vector6": 6, "vector3": 3}
+_VECTOR_LEN = {"vector6": 6, "vector3": 3, "vector36": 36}
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,8 @@ class ParamInfo:
                 "maxItems": n,
                 "default": list(self.default),
                 "description": desc,
+                # 36 numbers are not typed into a form: set through the API
+                **({"x-form": "hidden"} if n > 6 else {}),
             }
         schema: dict[str, Any] = {
             "type": {"float": "number", "int": "integer", "bool": "boolean"}[self.kind],
