@@ -52,7 +52,8 @@ def lyapunov(run: Run, ctrl: controllers.Controller, plant: UR5Params) -> Lyapun
     s = run.dqd + p.lam * run.e - run.dq
     M = RigidBodyModel(plant).mass_matrix(run.q)
     tilde = run.extras["theta_hat"] - base_parameters(plant).values
-    V = 0.5 * np.einsum("ni,nij,nj->n", s, M, s) + 0.5 * np.sum(tilde**2, axis=1) / p.gamma
+    gamma = p.gamma * np.asarray(p.gamma_weights)  # the diagonal of Gamma
+    V = 0.5 * np.einsum("ni,nij,nj->n", s, M, s) + 0.5 * np.sum(tilde**2 / gamma, axis=1)
     dissipation = p.kd * np.sum(s**2, axis=1)
     dissipated = np.concatenate(
         [[0.0], np.cumsum(0.5 * (dissipation[1:] + dissipation[:-1]) * np.diff(run.t))]
@@ -89,8 +90,8 @@ def _convergence(say: Callable[[str], None]) -> str:
         "* Along a persistently exciting reference (an optimized 3-harmonic Fourier "
         f"excitation of period 6 s, condition number {ex.condition:.0f}) the estimate "
         "moves towards the plant's base parameters, slowly with Gamma = gamma I (the 36 "
-        "parameters span three orders of magnitude; a Gamma scaled per parameter is not "
-        "tried here): relative parameter error at 0, 10, 20, 30 s "
+        "parameters span three orders of magnitude; the laws' gamma_weights give a Gamma "
+        "per parameter, not used in this figure): relative parameter error at 0, 10, 20, 30 s "
         f"{fmt(f'{x:.1e}' for x in rel)}; relative error of the torque it predicts along "
         f"the excitation {fmt(f'{x:.1e}' for x in rel_tau)}; tracking error after 30 s "
         f"{_final(run):.1e} rad.\n"

@@ -15,6 +15,7 @@ from ..simulation import simulate
 from .adaptive import section as adaptive_section
 from .cartesian import cartesian_section
 from .common import Context, Row, run_scenarios
+from .identification import section as identification_section
 from .regulation import (
     contact_section,
     ilc_section,
@@ -133,6 +134,7 @@ def report(progress: Callable[[str], None] | None = None) -> str:
     out += ["## Summary\n", "| id | controller | the report says | we measure | agree? |"]
     out += ["|---|---|---|---|---|", *_summary(rows), "", "## Details\n", *details]
     out.append(adaptive_section(c.runs["4.2.3"], say))
+    out.append(identification_section(say))
     out += _numerics(c, say)
     return "\n".join(out) + "\n"
 
