@@ -82,6 +82,7 @@ def test_identification_tab_shows_estimates_against_the_true_parameters(live_ser
     assert answer.value.status == 202
     # the job's progress is shown while it runs: a bar whose value the polls set
     page.wait_for_selector("#idn-progress", timeout=30_000)
+    screenshot(page, "dashboard-identification-progress-wide")
     page.wait_for_selector('#idn-result[data-state="done"]', timeout=180_000)
     assert len(posts) == 1
     job = httpx.get(live_server.url + answer.value.json()["urls"]["self"], timeout=30).json()
