@@ -181,3 +181,30 @@ test("tokenForScene asks once and keeps the token for the tab", () => {
   assert.equal(api.tokenForScene(), "tok");
   assert.equal(asked, 1);
 });
+
+test("an identification job is polled at urls.self until done; progress reported in order", async () => {
+  const self = "/api/identification/jobs/abc";
+  answer(202, { id: "abc", status: "queued", progress: 0, stage: "queued", urls: { self } });
+  answer(200, { id: "abc", status: "running", progress: 0.4, stage: "design", urls: { self } });
+  answer(200, { id: "abc", status: "done", progress: 1, stage: "done", result: { n_samples: 7 }, urls: { self } });
+  const seen = [];
+  const r = await api.runIdentificationJob({ method: "ols" }, (f, s) => seen.push([f, s]), 1);
+  assert.deepEqual(r, { n_samples: 7 });
+  assert.deepEqual(seen, [[0, "queued"], [0.4, "design"], [1, "done"]]);
+  assert.equal(calls[0].method, "POST");
+  assert.ok(calls[0].url.endsWith("/api/identification/jobs"));
+  assert.deepEqual(JSON.parse(calls[0].body), { method: "ols" });
+  assert.ok(calls[1].url.endsWith(self) && calls[2].url.endsWith(self));
+});
+
+test("a failed identification job's 422 names its field like a refused request", async () => {
+  const self = "/api/identification/jobs/x";
+  answer(202, { id: "x", status: "queued", progress: 0, stage: "queued", urls: { self } });
+  answer(200, { id: "x", status: "failed", progress: 0.2, stage: "failed", urls: { self },
+    error: { status: 422, detail: [{ loc: ["body", "plant", "armature"], msg: "no armature", type: "value_error" }] } });
+  const err = await api.runIdentificationJob({}, () => {}, 1).catch((e) => e);
+  assert.ok(err instanceof api.ApiError);
+  assert.equal(err.status, 422);
+  assert.deepEqual(err.fields, [{ path: ["plant", "armature"], msg: "no armature" }]);
+  assert.match(err.message, /plant\.armature: no armature/);
+});
