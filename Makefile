@@ -6,7 +6,7 @@ CHROMIUM ?= /usr/bin/chromium
 NGINX    ?= /usr/sbin/nginx
 NODE     ?= node
 
-.PHONY: run test test-fast test-js lint bench mutation reproduce clean chromium nginx node docker
+.PHONY: run docs test test-fast test-js lint bench mutation reproduce clean chromium nginx node docker
 
 # A failed `venv` (Debian without python3-venv) leaves a half-made .venv: remove it, so the
 # next run retries and shows the same cause instead of "No module named pip".
@@ -19,20 +19,39 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
-$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[docs]"
 	touch $@ $(VENV)/.installed
 
+# The test flavour includes the docs extra: `make test` runs the strict site build.
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[test,docs]"
+	touch $@ $(VENV)/.installed-docs $(VENV)/.installed
+
 $(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
-	touch $@ $(VENV)/.installed-test $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet -e ".[test,docs,bench]"
+	touch $@ $(VENV)/.installed-test $(VENV)/.installed-docs $(VENV)/.installed
 
 $(VENV)/.installed-mutation: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test,mutation]"
-	touch $@ $(VENV)/.installed-test $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet -e ".[test,docs,mutation]"
+	touch $@ $(VENV)/.installed-test $(VENV)/.installed-docs $(VENV)/.installed
 
+# A first `make run` builds the guide (served at /guide/) when site/ has none. A failed build
+# does not stop the service: the dashboard and API do not need the guide, and /guide/ then
+# says how to build it. The notebooks are executed (as in `make docs`) unless
+# UR5_DOCS_EXECUTE=false, which makes the first start quicker and shows them without outputs.
 run: $(VENV)/.installed
+	@if [ ! -f site/index.html ]; then \
+		echo "Building the guide (site/, served at /guide/) with make docs..."; \
+		$(MAKE) --no-print-directory docs || \
+		echo "The guide could not be built (above); the service starts without it: /guide/ says how to build it."; \
+	fi
 	$(BIN)/ur5 serve
+
+# The documentation site, strict (a broken link or reference, or a notebook cell that
+# raises, fails it): mkdocs.yml, tools/docs_figures.py, tools/docs_hooks.py.
+docs: $(VENV)/.installed-docs
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 chromium:
 	@if [ -x "$(CHROMIUM)" ]; then :; \
@@ -124,4 +143,4 @@ reproduce: $(VENV)/.installed
 	$(BIN)/ur5 reproduce
 
 clean:
-	rm -rf $(VENV) mutants .pytest_cache .ruff_cache .mypy_cache .hypothesis
+	rm -rf $(VENV) site mutants .pytest_cache .ruff_cache .mypy_cache .hypothesis

@@ -30,6 +30,11 @@ class Settings(BaseSettings):
     static_dir: Path | None = Field(
         None, description="Folder of the dashboard files (default: the checkout's static/)."
     )
+    guide_dir: Path | None = Field(
+        None,
+        description="Folder of the built documentation site served at /guide/ "
+        "(default: the checkout's site/, written by make docs).",
+    )
     log_level: Literal["debug", "info", "warning", "error", "critical"] = Field(
         "info", description="Log level (debug, info, warning, error, critical)."
     )

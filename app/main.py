@@ -37,6 +37,7 @@ from .api import (
 )
 from .config import Settings, get_settings
 from .errors import BodyLimitMiddleware, install_exception_handlers
+from .guide import DEFAULT_GUIDE_DIR, GUIDE_URL, GuideFiles
 from .hardening import AllowHeaderMiddleware, HeadMiddleware, SecurityHeadersMiddleware
 from .logging import AccessLogMiddleware
 from .runs.service import RunService
@@ -139,6 +140,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(assets.router)
     app.include_router(scene.router)
     _install_docs(app)
+    # The documentation site (app/guide.py); /docs stays the OpenAPI reference.
+    app.mount(GUIDE_URL, GuideFiles(settings.guide_dir or DEFAULT_GUIDE_DIR), name="guide")
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)  # JSON 413
     app.add_middleware(AllowHeaderMiddleware, router=app.router)
     app.add_middleware(HeadMiddleware)

@@ -22,6 +22,12 @@ echo "$(basename "$0") $*" >> "{log}"
 case "$*" in *pytest*) exit "${{FAKE_PYTEST_RC:-0}}";; esac
 exit 0
 """
+# mkdocs writes site/index.html, or fails with FAKE_MKDOCS_RC.
+MKDOCS_TOOL = """#!/bin/sh
+echo "$(basename "$0") $*" >> "{log}"
+[ "${{FAKE_MKDOCS_RC:-0}}" = 0 ] || exit "$FAKE_MKDOCS_RC"
+mkdir -p site && echo built > site/index.html
+"""
 
 
 @pytest.fixture
@@ -36,6 +42,8 @@ def project(tmp_path: Path) -> Path:
         path = bin_dir / tool
         path.write_text(LOGGING_TOOL.format(log=tmp_path / "calls.log"))
         path.chmod(0o755)
+    (bin_dir / "mkdocs").write_text(MKDOCS_TOOL.format(log=tmp_path / "calls.log"))
+    (bin_dir / "mkdocs").chmod(0o755)
     # A non-root user whatever runs the tests (the root branch would call apt-get).
     fake = tmp_path / "fakebin"
     fake.mkdir()
@@ -77,6 +85,8 @@ def installs(lines: list[str]) -> list[str]:
 
 
 def test_run_installs_once_and_again_after_pyproject_changes(project: Path) -> None:
+    (project / "site").mkdir()
+    (project / "site" / "index.html").write_text("built")  # the guide is there: not rebuilt
     assert make(project, "run").returncode == 0
     first = calls(project)
     assert installs(first) == ["python -m pip install --quiet -e ."] and "ur5 serve" in first
@@ -89,11 +99,39 @@ def test_run_installs_once_and_again_after_pyproject_changes(project: Path) -> N
     assert installs(calls(project)) == ["python -m pip install --quiet -e ."]
 
 
+def test_run_builds_the_missing_guide_once_and_serves_when_it_cannot(project: Path) -> None:
+    assert make(project, "run").returncode == 0
+    lines = calls(project)
+    assert installs(lines) == [
+        "python -m pip install --quiet -e .",
+        "python -m pip install --quiet -e .[docs]",
+    ]
+    assert lines[-2:] == ["mkdocs build --strict", "ur5 serve"]
+    assert make(project, "run").returncode == 0
+    assert calls(project) == ["ur5 serve"]  # built: not again
+    (project / "site" / "index.html").unlink()
+    result = make(project, "run", FAKE_MKDOCS_RC="1")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert calls(project) == ["mkdocs build --strict", "ur5 serve"]
+    assert "/guide/ says how to build it" in result.stdout
+
+
+def test_docs_builds_strict_and_installs_its_extra_once(project: Path) -> None:
+    assert make(project, "docs").returncode == 0
+    assert calls(project) == [
+        "python -m pip install --quiet -e .[docs]",
+        "mkdocs build --strict",
+    ]
+    failing = make(project, "docs", FAKE_MKDOCS_RC="1")
+    assert failing.returncode != 0
+    assert calls(project) == ["mkdocs build --strict"]
+
+
 def test_test_runs_lint_then_pytest_and_fails_with_a_failing_test(project: Path) -> None:
     passing = make(project, "test")
     assert passing.returncode == 0, passing.stderr
     lines = calls(project)
-    assert installs(lines) == ["python -m pip install --quiet -e .[test]"]
+    assert installs(lines) == ["python -m pip install --quiet -e .[test,docs]"]
     assert lines[1:] == [
         "ruff check .",
         "ruff format --check .",
@@ -161,7 +199,7 @@ def test_mutation_installs_its_extra_and_runs_mutmut_on_the_chosen_modules(proje
     result = make(project, "mutation", MUTATE="ur5core/metrics.py ur5core/simulation/")
     assert result.returncode == 0, result.stdout + result.stderr
     lines = calls(project)
-    assert installs(lines) == ["python -m pip install --quiet -e .[test,mutation]"]
+    assert installs(lines) == ["python -m pip install --quiet -e .[test,docs,mutation]"]
     assert lines[1] == "mutmut run --max-children 1 ur5core.metrics.* ur5core.simulation.*"
     # The two ends of a pipe: they log in either order.
     assert sorted(lines[2:]) == [

@@ -102,8 +102,9 @@ def regressor(params: UR5Params, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) ->
     rigid-body torque (no friction, no armature).
 
     Args:
-        q, dq, ddq: (..., 6) joint positions [rad], velocities [rad/s], accelerations
-            [rad/s^2], broadcast together.
+        q: (..., 6) joint positions [rad].
+        dq: (..., 6) joint velocities [rad/s].
+        ddq: (..., 6) joint accelerations [rad/s^2]; the three broadcast together.
     """
     shape, (qf, vf, af) = flat_joints((q, dq, ddq), ("q", "dq", "ddq"))
     return _stacked(_model(params), qf, vf, af).reshape(shape + (6, 60))
@@ -390,7 +391,10 @@ def identify(
     exciting data set is a *result* (a large ``condition``), not an error.
 
     Args:
-        q, dq, ddq, tau: (N, 6) or any (..., 6) samples, broadcast together.
+        q: (N, 6) or any (..., 6) joint positions [rad].
+        dq: joint velocities [rad/s], the same shape or broadcastable.
+        ddq: joint accelerations [rad/s^2], likewise.
+        tau: joint torques [N m], likewise.
         friction: estimate joint friction too.
     """
     _check_params(params)
