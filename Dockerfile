@@ -4,7 +4,7 @@
 # BASE_IMAGE: any Debian-based image with Python 3.11 as `python` and `pip` on PATH (the deploy
 # test substitutes one built from Debian packages where the official image cannot be pulled).
 ARG BASE_IMAGE=python:3.11-slim
-FROM ${BASE_IMAGE}
+FROM ${BASE_IMAGE} AS runtime
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -14,7 +14,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     UR5_PORT=8000 \
     UR5_SCENE_PORT=8080 \
     UR5_DATA_DIR=/data \
-    UR5_STATIC_DIR=/app/static
+    UR5_STATIC_DIR=/app/static \
+    UR5_GUIDE_DIR=/app/site
 
 WORKDIR /app
 
@@ -32,11 +33,28 @@ COPY docker/requirements.txt docker/slim.py /app/docker/
 RUN python -m pip install --no-cache-dir -r /app/docker/requirements.txt \
     && python /app/docker/slim.py
 
+# The guide (served at /guide/) is built in its own stage on the same dependencies, with the
+# docs extra there only (constrained to the pinned versions above); the notebooks are not
+# executed here (UR5_DOCS_EXECUTE=false: `make test` executes them), so they show no outputs.
+FROM runtime AS guide
+ENV UR5_DOCS_EXECUTE=false \
+    NO_MKDOCS_2_WARNING=1
+WORKDIR /src
+COPY pyproject.toml README.md mkdocs.yml /src/
+COPY ur5core /src/ur5core
+COPY app /src/app
+COPY tools /src/tools
+COPY docs /src/docs
+RUN python -m pip install --no-cache-dir -c /app/docker/requirements.txt "/src[docs]" \
+    && mkdocs build --strict --site-dir /src/site
+
 # Then the project itself (no dependency resolution: they are all above).
+FROM runtime
 COPY pyproject.toml README.md /app/
 COPY ur5core /app/ur5core
 COPY app /app/app
 COPY static /app/static
+COPY --from=guide /src/site /app/site
 RUN python -m pip install --no-cache-dir --no-deps /app \
     && groupadd --system --gid 10001 ur5 \
     && useradd --system --uid 10001 --gid 10001 --home-dir /data --shell /usr/sbin/nologin ur5 \

@@ -25,8 +25,22 @@ def instructions() -> list[tuple[str, str]]:
     return out
 
 
+def image_instructions() -> list[tuple[str, str]]:
+    """:func:`instructions` of the stages the image is made of: without the guide's builder
+    stage (``FROM ... AS guide`` up to the next ``FROM``), whose results it only copies."""
+    out, building = [], False
+    for word, rest in instructions():
+        if word == "FROM":
+            building = rest.endswith("AS guide")
+        if not building:
+            out.append((word, rest))
+    return out
+
+
 def args_of(name: str) -> list[str]:
-    return [rest for word, rest in instructions() if word == name]
+    """The arguments of the image's ``name`` instructions (``FROM``: of every stage)."""
+    steps = instructions() if name == "FROM" else image_instructions()
+    return [rest for word, rest in steps if word == name]
 
 
 def test_base_is_official_slim_python_unless_the_build_names_another() -> None:
@@ -37,8 +51,12 @@ def test_base_is_official_slim_python_unless_the_build_names_another() -> None:
     name, _, default = steps[0][1].partition("=")
     assert name == "BASE_IMAGE"
     assert re.fullmatch(r"python:3\.1[1-9]-slim(-\w+)?", default), default
-    (base,) = args_of("FROM")
-    assert base in ("${BASE_IMAGE}", "$BASE_IMAGE"), base
+    # Stages: the runtime from the base, the guide's builder and the image from the runtime.
+    froms = [f.split() for f in args_of("FROM")]
+    assert froms[0][0] in ("${BASE_IMAGE}", "$BASE_IMAGE"), froms[0]
+    named = {f[2] for f in froms if len(f) == 3 and f[1].upper() == "AS"}
+    assert all(f[0] in named for f in froms[1:]), froms
+    assert len(froms[-1]) == 1, "the image is the last, unnamed stage"
 
 
 def test_openmp_runtime_is_installed_for_pinocchio() -> None:
@@ -107,10 +125,10 @@ def test_dockerignore_keeps_local_state_out(entry: str) -> None:
     assert entry in entries
 
 
-def pip_install_steps() -> list[list[str]]:
-    """The Dockerfile's `python -m pip install ...` commands, as argument lists."""
+def pip_install_steps(runs: list[str] | None = None) -> list[list[str]]:
+    """The image's `python -m pip install ...` commands (of ``runs``), as argument lists."""
     steps = []
-    for run in args_of("RUN"):
+    for run in args_of("RUN") if runs is None else runs:
         for part in run.split("&&"):
             words = shlex.split(part)
             if words[:4] == ["python", "-m", "pip", "install"]:
@@ -122,3 +140,18 @@ def test_dockerfile_has_dependency_and_project_install_steps() -> None:
     steps = pip_install_steps()
     assert len(steps) == 2
     assert "-r" in steps[0] and "--no-deps" in steps[1]
+
+
+def test_the_image_has_the_guide_built_in_its_own_stage() -> None:
+    steps = instructions()
+    guide = next(i for i, (w, r) in enumerate(steps) if w == "FROM" and r.endswith("AS guide"))
+    last = max(i for i, (w, _) in enumerate(steps) if w == "FROM")
+    stage = steps[guide:last]
+    assert any(w == "RUN" and "mkdocs build --strict" in r for w, r in stage)
+    # The docs extra, held to the image's pinned versions, in that stage only.
+    (docs_install,) = pip_install_steps([r for w, r in stage if w == "RUN"])
+    assert "-c" in docs_install and any(w.endswith("[docs]") for w in docs_install)
+    assert any(w == "ENV" and "UR5_DOCS_EXECUTE=false" in r for w, r in stage)
+    assert ("COPY", "--from=guide /src/site /app/site") in steps[last:]
+    assert "UR5_GUIDE_DIR=/app/site" in " ".join(args_of("ENV"))
+    assert "docs" not in (ROOT / ".dockerignore").read_text().split()
