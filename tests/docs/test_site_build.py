@@ -96,6 +96,18 @@ def test_no_page_loads_anything_from_the_internet(site: Path) -> None:
     assert (site / "search" / "search_index.js").is_file()  # the offline plugin's index
 
 
+def test_notebook_pages_have_their_outputs_and_share_one_plotly(site: Path) -> None:
+    pages = sorted((site / "tutorials").glob("*.html"))
+    assert len(pages) == len(list((ROOT / "docs" / "tutorials").glob("*.ipynb")))
+    for page in pages:
+        html = page.read_text(encoding="utf-8")
+        assert "jp-OutputArea-output" in html, f"{page.name}: no outputs (not executed?)"
+        assert "* plotly.js v" not in html, f"{page.name}: plotly.js inlined"
+        if "plotly-graph-div" in html:
+            assert '<script src="../assets/javascripts/plotly.min.js"></script>' in html
+            assert (site / "assets" / "javascripts" / "plotly.min.js").stat().st_size > 1e6
+
+
 def test_the_generated_figures_are_svg(site: Path) -> None:
     for name in ("ik-branches.svg", "pole-map.svg", "study-heatmap.svg"):
         root = ET.parse(site / "figures" / name).getroot()
@@ -115,9 +127,9 @@ def test_the_guide_is_served_over_http(served: Served, site: Path) -> None:
 
 
 @pytest.mark.e2e
-def test_search_works_with_no_internet(served: Served, browser) -> None:
-    """Chromium with every request off the loopback refused: the guide renders, and its search
-    (the worker and the index, all local) finds the IK page."""
+def test_search_and_figures_work_with_no_internet(served: Served, site: Path, browser) -> None:
+    """Chromium with every request off the loopback refused: the guide renders, its search
+    (the worker and the index, all local) finds pages, a tutorial's plotly figures draw."""
     context = browser.new_context(viewport={"width": 1280, "height": 900})
     page = context.new_page()
     outside: list[str] = []
@@ -141,6 +153,17 @@ def test_search_works_with_no_internet(served: Served, browser) -> None:
         meta = page.locator(".md-search-result__meta").inner_text()
         assert re.fullmatch(r"\d+ matching documents?", meta.strip()), meta
         screenshot(page, "guide-search")
+        # A tutorial's plotly figures draw from the site's own plotly.js.
+        with_plots = [
+            p.name
+            for p in sorted((site / "tutorials").glob("*.html"))
+            if "plotly-graph-div" in p.read_text(encoding="utf-8")
+        ]
+        if with_plots:
+            page.goto(f"{served.url}/guide/tutorials/{with_plots[0]}", wait_until="networkidle")
+            page.wait_for_function(
+                "document.querySelectorAll('.js-plotly-plot .main-svg').length > 0", timeout=30_000
+            )
     finally:
         context.close()
     assert outside == []
