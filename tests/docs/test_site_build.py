@@ -168,3 +168,55 @@ def test_search_and_figures_work_with_no_internet(served: Served, site: Path, br
         context.close()
     assert outside == []
     assert errors == []
+
+
+def test_a_notebook_cell_that_raises_fails_the_build(tmp_path: Path) -> None:
+    """mkdocs.yml's notebook settings (execute, allow_errors: false) on a notebook whose cell
+    raises: the build stops with the cell's traceback, it does not render the error."""
+    import json
+
+    import yaml
+    from mkdocs.utils.yaml import yaml_load
+
+    env = {k: v for k, v in os.environ.items() if k != "UR5_DOCS_EXECUTE"}
+    env["NO_MKDOCS_2_WARNING"] = "1"
+    with (ROOT / "mkdocs.yml").open(encoding="utf-8") as f:
+        plugins = yaml_load(f)["plugins"]
+    (jupyter,) = [
+        p["mkdocs-jupyter"] for p in plugins if isinstance(p, dict) and "mkdocs-jupyter" in p
+    ]
+    assert jupyter["execute"] is True and jupyter["allow_errors"] is False
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "index.md").write_text("# t\n", encoding="utf-8")
+    cells = [
+        {"cell_type": "markdown", "metadata": {}, "source": "# Broken"},
+        {
+            "cell_type": "code",
+            "metadata": {},
+            "execution_count": None,
+            "outputs": [],
+            "source": "1 / 0",
+        },
+    ]
+    notebook = {
+        "cells": cells,
+        "metadata": {
+            "kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}
+        },
+        "nbformat": 4,
+        "nbformat_minor": 5,
+    }
+    (tmp_path / "docs" / "broken.ipynb").write_text(json.dumps(notebook), encoding="utf-8")
+    config = {"site_name": "t", "plugins": [{"mkdocs-jupyter": jupyter}]}
+    (tmp_path / "mkdocs.yml").write_text(yaml.safe_dump(config), encoding="utf-8")
+    done = subprocess.run(
+        [str(MKDOCS), "build", "--strict"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=600,
+    )
+    assert done.returncode != 0
+    assert "ZeroDivisionError" in done.stdout + done.stderr
