@@ -66,11 +66,13 @@ def test_python_blocks_run(page: Path) -> None:
         exec(compile(code, f"{_name(page)}:{line} (python block)", "exec"), namespace)
 
 
-@pytest.mark.parametrize(
-    ("page", "line", "code"), JSON_BLOCKS, ids=[f"{_name(p)}:{n}" for p, n, _ in JSON_BLOCKS]
-)
-def test_json_blocks_parse(page: Path, line: int, code: str) -> None:
-    json.loads(code)
+def test_json_blocks_parse() -> None:
+    # One test over all of them (none today): a parametrized one would be a standing skip.
+    for page, line, code in JSON_BLOCKS:
+        try:
+            json.loads(code)
+        except json.JSONDecodeError as exc:
+            pytest.fail(f"{_name(page)}:{line}: {exc}")
 
 
 @pytest.mark.parametrize(
