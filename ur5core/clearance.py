@@ -110,6 +110,7 @@ class _Walk:
         step = 2.0 * np.abs(np.diff(Q, axis=0)) @ lever_arms(params)
         self.C = np.concatenate([[0.0], np.cumsum(step)])
         self.d: dict[int, float] = {}
+        self._bounds: dict[tuple[int, int], float] = {}  # _interval's, as d never changes
         self._where: dict[int, tuple[Any, int]] = {}  # index -> (Collision, row)
 
     def check(self, idx: list[int]) -> None:
@@ -128,9 +129,15 @@ class _Walk:
         return c.pairs_of(row)
 
     def _interval(self, i: int, j: int) -> float:
-        """Certified lower bound of the distances of the samples strictly between i and j."""
-        C, k = self.C, np.arange(i + 1, j)
-        return float(np.min(np.maximum(self.d[i] - (C[k] - C[i]), self.d[j] - (C[j] - C[k]))))
+        """Certified lower bound of the distances of the samples strictly between i and j
+        (each interval computed once: the walk revisits every unsplit one)."""
+        lb = self._bounds.get((i, j))
+        if lb is None:
+            C = self.C
+            Ck = C[i + 1 : j]
+            lb = float(np.min(np.maximum(self.d[i] - (Ck - C[i]), self.d[j] - (C[j] - Ck))))
+            self._bounds[(i, j)] = lb
+        return lb
 
     def walk(self, tol: float, max_checks: int | None) -> tuple[int | None, float]:
         """Bisect until the first colliding sample is pinned and the minimum is within ``tol``

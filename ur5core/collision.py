@@ -313,9 +313,14 @@ _LINK_PAIRS = [(i, j) for i in range(7) for j in range(i + 2, 7) if (i, j) not i
 
 
 @cached_per_params
-def _checkers(params: UR5Params) -> dict[Environment, Checker]:
-    return {}
+def _geometry(params: UR5Params) -> tuple[float, ...]:
+    """What a checker depends on: the kinematic parameters (the masses do not place links)."""
+    return tuple(np.concatenate([params.a, params.d, params.alpha, params.theta_offset]).tolist())
 
+
+# Checkers by (geometry, environment): runs with another payload or a scaled inertia (a study's
+# members) share one, instead of rebuilding its hulls (~10 ms) for every new parameter object.
+_CHECKERS: dict[tuple[tuple[float, ...], Environment], Checker] = {}
 
 _last: list[Any] = [(None, None, None)]  # (params, environment, checker) of the last call
 
@@ -324,12 +329,12 @@ def _checker(params: UR5Params, environment: Environment) -> Checker:
     last_params, last_env, last = _last[0]
     if last_params is params and last_env is environment:  # hashing an Environment costs
         return last
-    cache = _checkers(params)
-    checker = cache.get(environment)
+    key = (_geometry(params), environment)
+    checker = _CHECKERS.get(key)
     if checker is None:
-        if len(cache) >= 16:  # a few environments in use at a time; rebuilding is ~10 ms
-            cache.clear()
-        checker = cache[environment] = Checker(params, environment, _LINK_PAIRS)
+        if len(_CHECKERS) >= 16:  # a few geometries and environments in use at a time
+            _CHECKERS.clear()
+        checker = _CHECKERS[key] = Checker(params, environment, _LINK_PAIRS)
     _last[0] = (params, environment, checker)
     return checker
 

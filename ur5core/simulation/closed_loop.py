@@ -113,19 +113,25 @@ class ClosedLoop:
         return tau, -END_STOP_STIFFNESS * past, -END_STOP_DAMPING * past
 
     def derivative(self, t: float, y: F64) -> F64:
-        """(12 + n_z,) ``dy/dt``."""
+        """(12 + n_z,) ``dy/dt`` (a fresh array: the solvers keep it)."""
         self.evaluations += 1
-        q, dq, z = y[:6], y[6:12], y[12:]
+        q, dq = y[:6], y[6:12]
         out = np.empty(self.size)
         out[:6] = dq
-        stop = self.end_stop(q, dq)[0] if self._stops is not None else 0.0
-        if self.hold is not None:
-            out[6:12] = self.dynamics.aba_unchecked(q, dq, self.hold.tau + stop)
-            out[12:] = self.hold.dz
+        hold = self.hold
+        if hold is not None:
+            tau = hold.tau
         else:
-            out[6:12] = self.dynamics.aba_unchecked(q, dq, self.torque(t, q, dq, z) + stop)
-            if self._n_z:
-                out[12:] = self.controller.state_derivative(t, q, dq, z)
+            tau = self.controller.torque(t, q, dq, y[12:])
+            if self._limit is not None:
+                tau = np.clip(tau, -self._limit, self._limit)
+        if self._stops is not None:
+            tau = tau + self.end_stop(q, dq)[0]
+        out[6:12] = self.dynamics.aba_unchecked(q, dq, tau)
+        if hold is not None:
+            out[12:] = hold.dz
+        elif self._n_z:
+            out[12:] = self.controller.state_derivative(t, q, dq, y[12:])
         return out
 
     def jacobian(self, t: float, y: F64) -> F64:

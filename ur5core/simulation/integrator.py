@@ -27,6 +27,7 @@ from .closed_loop import ClosedLoop
 from .options import SimOptions
 from .run import RunChunk, RunEvent, RunStatus, derived_signals, join_samples
 from .schedule import Schedule, Segment
+from .solvers import dense_states, make_solver
 
 __all__ = ["Integrator"]
 
@@ -69,7 +70,7 @@ class _OutputBuffer:
         k_hi = int(np.searchsorted(self.grid, t_limit, side="right"))
         if k_hi > self.next_index:
             t = self.grid[self.next_index : k_hi]
-            y = np.asarray(solver.dense_output()(t)).T.reshape(-1, self._size)
+            y = dense_states(solver, t).reshape(-1, self._size)
             self._append(t.copy(), y, held)
             self.next_index = k_hi
 
@@ -193,14 +194,15 @@ class Integrator:
         loop, opts = self.loop, self._options
         # the end sample of the run belongs to the last segment, others' to the next one
         upper = segment.end + _EPS if segment.last else segment.end - _EPS
-        solver = self._solver(
+        solver = make_solver(
+            self._solver,
             loop.derivative,
             segment.start,
             y,
             segment.end,
-            rtol=opts.rtol,
-            atol=self._atol,
-            jac=loop.jacobian,
+            opts.rtol,
+            self._atol,
+            loop.jacobian,
         )
         while solver.status == "running" and self._may_step(solver) and self._step(solver):
             t_limit = upper if solver.status == "finished" else min(solver.t, upper)
@@ -236,10 +238,10 @@ class Integrator:
             self._diverge(f"the solver failed at t = {solver.t:.6g} s: {message}")
             return False
         y = solver.y
-        if not np.all(np.isfinite(y)):
+        if not math.isfinite(float(y.sum())) and not np.isfinite(y).all():
             self._diverge(f"the state became non-finite at t = {solver.t:.6g} s")
             return False
-        speed = float(np.max(np.abs(y[6:12])))
+        speed = float(np.abs(y[6:12]).max())
         if speed > self._options.max_speed:
             self._diverge(
                 f"|dq| reached {speed:.3g} rad/s (> {self._options.max_speed:g}) at "
