@@ -4,14 +4,17 @@ For each scenario: wall time (best of ``REPEATS``, as is the reference loop), re
 factor (simulated / wall seconds), solver steps, plant dynamics evaluations (ABA calls in
 the right-hand side), Jacobian evaluations, and the ratio of the wall time to a bare loop
 of the same number of Pinocchio ``aba`` calls measured in the same run (what the simulator
-costs beyond the dynamics it must evaluate). Target: every 10 s scenario at least 50x
-faster than real time.
+costs beyond the dynamics it must evaluate; ``integ/loop``: the same for the integration
+alone, the run's ``info["wall_time"]``, without the metrics and the contact check), with
+the median and the largest ratio over the scenarios. Targets: every 10 s scenario at least
+50x faster than real time; wall/loop at most 20 on every scenario, at most 10 median.
 
 Run: ``.venv/bin/python benchmarks/simulation.py``
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 
 import numpy as np
@@ -43,20 +46,23 @@ def main() -> None:
     scenarios.run("4.1.6", duration=0.5)
     header = (
         f"{'scenario':8s} {'ctrl':18s} {'sim [s]':>7s} {'wall [s]':>8s} {'RTF':>6s} "
-        f"{'steps':>6s} {'ABA':>6s} {'jac':>5s} {'aba loop [s]':>12s} {'wall/loop':>9s}"
+        f"{'steps':>6s} {'ABA':>6s} {'jac':>5s} {'aba loop [s]':>12s} {'wall/loop':>9s} "
+        f"{'integ/loop':>10s}"
     )
     print(header)
     print("-" * len(header))
     total = 0.0
     worst_10s = float("inf")
+    ratios: dict[str, float] = {}
     for sid in scenarios.names():
         sc = scenarios.get(sid)
-        best = float("inf")
+        best = integ = float("inf")
         run = None
         for _ in range(REPEATS):
             t0 = time.perf_counter()
             run = scenarios.run(sid)
             best = min(best, time.perf_counter() - t0)
+            integ = min(integ, float(run.info["wall_time"]))
         assert run is not None and run.status == "completed", (sid, run and run.reason)
         n_aba = int(run.info["dynamics_evaluations"])
         loop = min(bare_aba_loop(n_aba, robot) for _ in range(REPEATS))
@@ -67,10 +73,17 @@ def main() -> None:
         print(
             f"{sid:8s} {sc.controller:18s} {sc.duration:7.1f} {best:8.3f} {rtf:6.0f} "
             f"{run.info['steps']:6d} {n_aba:6d} {run.info['jacobian_evaluations']:5d} "
-            f"{loop:12.4f} {best / loop:9.0f}"
+            f"{loop:12.4f} {best / loop:9.0f} {integ / loop:10.0f}"
         )
+        ratios[sid] = best / loop
     print("-" * len(header))
     print(f"all {len(scenarios.names())} scenarios: {total:.2f} s wall")
+    worst = max(ratios, key=lambda k: ratios[k])
+    median = statistics.median(ratios.values())
+    print(
+        f"wall/loop: median {median:.0f} (target <= 10), max {ratios[worst]:.0f} ({worst}; "
+        f"target <= 20)"
+    )
     print(f"slowest 10 s (or longer) scenario: {worst_10s:.0f}x faster than real time "
           f"(target >= 50x: {'met' if worst_10s >= 50 else 'NOT met'})")  # fmt: skip
 

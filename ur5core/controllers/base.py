@@ -35,6 +35,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..batch_rnea import BatchRNEA
 from ..errors import InvalidParameterError
 from ..params import UR5Params
 from .params import ControllerParams, ParamInfo
@@ -212,6 +213,7 @@ class Controller(ABC):
         self._pmodel = self.dyn.model
         self._pdata = self._pmodel.createData()
         self.target: JointTarget | CartesianTarget | None = None
+        self._batch_rnea: BatchRNEA | None = None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params})"
@@ -279,7 +281,14 @@ class Controller(ABC):
     def _gravity(self, q: F64) -> F64:
         if q.ndim == 1:
             return self.dyn.gravity_unchecked(q)
-        return self.dyn.gravity(q)
+        return self._batch().rnea(q)
+
+    def _batch(self) -> BatchRNEA:
+        """The model's inverse dynamics over the rows of a batch (the simulator's output grid:
+        about twice as fast as one Pinocchio call per row)."""
+        if self._batch_rnea is None:
+            self._batch_rnea = BatchRNEA(self._pmodel)
+        return self._batch_rnea
 
     def _gravity_gradient(self, q: F64) -> F64:
         """(6, 6) dg/dq of the controller's model at one configuration."""
@@ -288,4 +297,7 @@ class Controller(ABC):
     def _rnea(self, q: F64, dq: F64, ddq: F64) -> F64:
         if q.ndim == 1:
             return self.dyn.rnea_unchecked(q, dq, ddq)
-        return self.dyn.inverse_dynamics(q, dq, ddq)
+        tau = self._batch().rnea(q, dq, ddq)
+        if self.dyn.has_friction:
+            tau += self.dyn.friction_unchecked(dq)
+        return tau

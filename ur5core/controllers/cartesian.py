@@ -274,12 +274,25 @@ class IOFeedbackLinearization(Cartesian):
         for k in range(n):
             e[k, 3:] = log3(R_err[k])
         b = pr.kp * e - pr.kd * np.einsum("nij,nj->ni", J, dq) - drift
-        U, sv, Vt = np.linalg.svd(J)
+        # Where J is regular (no damping) the damped inverse is J^-1. A row is certainly
+        # regular when 1 / |J^-1|_F (a lower bound of s_min) reaches eps: those take J^-1 b,
+        # the SVD only the others (the batched SVD costs several times the inverse).
         eps, mu_max = pr.singular_threshold, pr.damping
-        smin = sv[:, -1]
-        mu2 = np.where(smin < eps, (1.0 - (smin / eps) ** 2) * mu_max**2, 0.0)
-        c = (sv / (sv * sv + mu2[:, None])) * np.einsum("nji,nj->ni", U, b)
-        return np.einsum("nji,nj->ni", Vt, c)
+        out = np.empty((n, 6))
+        try:
+            inv = np.linalg.inv(J)
+            near = ~(np.sqrt(np.einsum("nij,nij->n", inv, inv)) * eps <= 1.0)
+        except np.linalg.LinAlgError:  # an exactly singular row
+            inv, near = J, np.ones(n, dtype=bool)
+        far = ~near
+        out[far] = np.einsum("nij,nj->ni", inv[far], b[far])
+        if near.any():
+            U, sv, Vt = np.linalg.svd(J[near])
+            smin = sv[:, -1]
+            mu2 = np.where(smin < eps, (1.0 - (smin / eps) ** 2) * mu_max**2, 0.0)
+            c = (sv / (sv * sv + mu2[:, None])) * np.einsum("nji,nj->ni", U, b[near])
+            out[near] = np.einsum("nji,nj->ni", Vt, c)
+        return out
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         if q.ndim == 1:

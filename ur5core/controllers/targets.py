@@ -80,15 +80,25 @@ class JointTarget:
         self.qd_const = None if qd is None else np.array(qd, dtype=np.float64)
         self._zero = np.zeros(6)
         self._fast: Callable[[float], Sample] | None = None
+        self._last_t = math.nan
+        self._last: Sample = (self._zero, self._zero, self._zero)
         if isinstance(trajectory, JointInterpolation):
             self._fast = _scalar_move(trajectory, self._zero)
 
     def at(self, t: float) -> Sample:
-        """(qd, dqd, ddqd), each (6,), at scalar time ``t`` [s] (hot path)."""
+        """(qd, dqd, ddqd), each (6,), at scalar time ``t`` [s] (hot path; the arrays are
+        shared, not to be written to).
+
+        The last time's sample is kept: a stiff solver evaluates the loop several times at
+        one time (its Newton iterations, the torque and the Jacobian).
+        """
         if self.qd_const is not None:
             return self.qd_const, self._zero, self._zero
         if self._fast is not None:
-            return self._fast(t)
+            if t != self._last_t:
+                self._last = self._fast(t)
+                self._last_t = t
+            return self._last
         q, dq, ddq = self.trajectory.evaluate(t)
         return (
             np.asarray(q, dtype=np.float64),

@@ -183,7 +183,12 @@ def derived_signals(  # noqa: PLR0917 - the integrator's one call
     p = kinematics.fk(plant, q)[:, :3, 3] if m else np.zeros((0, 3))
     if isinstance(target, JointTarget):
         qd, dqd, ddqd = target.sample(t)
-        p_d = kinematics.fk(plant, qd)[:, :3, 3] if m else np.zeros((0, 3))
+        if not m:
+            p_d = np.zeros((0, 3))
+        elif target.qd_const is not None:  # a set-point: its flange position once
+            p_d = np.tile(kinematics.fk(plant, qd[:1])[:, :3, 3], (m, 1))
+        else:
+            p_d = kinematics.fk(plant, qd)[:, :3, 3]
         e = qd - q
     else:
         assert isinstance(target, CartesianTarget)

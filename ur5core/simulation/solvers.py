@@ -62,7 +62,7 @@ def _solve_lu(LU: tuple[F64, Any], b: F64) -> F64:
     x, info = dgetrs(LU[0], LU[1], b, overwrite_b=True)
     if info != 0:
         raise ValueError(f"illegal value in {-info}th argument of internal gesv|posv")
-    return x  # type: ignore[no-any-return]
+    return x
 
 
 def make_solver(  # noqa: PLR0917 - scipy's own signature
@@ -96,4 +96,4 @@ def dense_states(solver: Any, t: F64) -> F64:
     """(m, n) the states of the solver's last step at the times ``t`` (m,) inside it."""
     if solver.t == solver.t_old:  # scipy's constant interpolant (never after a real step)
         return np.asarray(solver.dense_output()(t)).T
-    return solver._dense_output_impl()._call_impl(t).T  # type: ignore[no-any-return]
+    return solver._dense_output_impl()._call_impl(t).T

@@ -1,0 +1,125 @@
+"""Recursive Newton-Euler over a batch of states in numpy: ``tau`` (N, 6) for N rows at once.
+
+The simulator evaluates the control law on its whole output grid (10^4 samples for a 10 s
+run); one Pinocchio call per sample costs a few microseconds of binding overhead each, more
+than the run's own integration. This is the same algorithm as Pinocchio's ``rnea`` (and
+``computeGeneralizedGravity`` with ``dq = ddq = 0``), in each joint's frame, vectorized over
+the rows: for a chain of revolute-z joints, with joint i's placement ``(R_i, p_i)`` in its
+parent and its link inertia (mass ``m``, centre of mass ``c``, rotational inertia ``I_c``
+about it)::
+
+    w_i  = Rz(q_i)^T R_i^T w_{i-1} + z dq_i
+    v_i  = Rz(q_i)^T R_i^T (v_{i-1} - p_i x w_{i-1})
+    (a, alpha) likewise from (a_{i-1}, alpha_{i-1}), plus z ddq_i and (v_i, w_i) x z dq_i
+    f_i  = I_i (a_i, alpha_i) + (v_i, w_i) x* I_i (v_i, w_i);  tau_i = n_i . z + armature ddq_i
+
+and the forces carried back to the parent by ``(R_i Rz(q_i), p_i)``. The base accelerates at
+``-gravity``. Agrees with Pinocchio to rounding (the tests compare, 1e-12 relative).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .errors import InvalidParameterError
+
+__all__ = ["BatchRNEA"]
+
+F64 = NDArray[np.float64]
+
+
+def _cross(a: F64, b: F64) -> F64:
+    """Column-wise ``a x b`` of (3, N) arrays (``a`` may be a constant (3, 1))."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+def _rz(x: F64, c: F64, s: F64, sign: float) -> F64:
+    """``Rz(q) x`` (``sign`` 1) or ``Rz(q)^T x`` (-1) column-wise, ``c = cos q``, ``s = sin q``."""
+    out = np.empty_like(x)
+    out[0] = c * x[0] - sign * s * x[1]
+    out[1] = sign * s * x[0] + c * x[1]
+    out[2] = x[2]
+    return out
+
+
+class BatchRNEA:
+    """The inverse dynamics of a Pinocchio chain of revolute-z joints (``ur5core``'s models),
+    over batches.
+
+    Attributes:
+        n: the number of joints.
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        self.n = model.nv
+        if model.nq != self.n or any(j.shortname() != "JointModelRZ" for j in model.joints[1:]):
+            raise InvalidParameterError("BatchRNEA needs a chain of revolute-z joints")
+        if list(model.parents[1:]) != list(range(self.n)):
+            raise InvalidParameterError("BatchRNEA needs a serial chain (joint i's parent i-1)")
+        self._R = [np.array(m.rotation) for m in model.jointPlacements[1:]]
+        self._p = [np.array(m.translation)[:, None] for m in model.jointPlacements[1:]]
+        self._mass = [float(i.mass) for i in model.inertias[1:]]
+        self._com = [np.array(i.lever)[:, None] for i in model.inertias[1:]]
+        self._inertia = [np.array(i.inertia) for i in model.inertias[1:]]
+        self._gravity = np.array(model.gravity.linear)
+        self._armature = np.array(model.armature)
+
+    def _inertia_times(self, i: int, v: F64, w: F64) -> tuple[F64, F64]:
+        """(force, torque) (3, N) of link i's spatial inertia times the motion ``(v, w)``."""
+        f = self._mass[i] * (v - _cross(self._com[i], w))
+        return f, self._inertia[i] @ w + _cross(self._com[i], f)
+
+    def rnea(self, q: F64, dq: F64 | None = None, ddq: F64 | None = None) -> F64:
+        """(N, 6) ``tau`` at rows ``q``, ``dq``, ``ddq`` (N, 6) (None: zeros, so ``rnea(q)``
+        is ``g(q)``), armature included, friction not. Inputs trusted float64.
+
+        Vectors are held as (3, N) arrays (one contiguous row per component).
+        """
+        rows = q.shape[0]
+        qt = np.ascontiguousarray(q.T)
+        c, s = np.cos(qt), np.sin(qt)
+        qd = None if dq is None else np.ascontiguousarray(dq.T)
+        qdd = None if ddq is None else np.ascontiguousarray(ddq.T)
+        w = v = alpha = np.zeros((3, rows))
+        a: F64 = np.repeat(-self._gravity[:, None], rows, axis=1)
+        links: list[tuple[F64, F64]] = []
+        for i in range(self.n):
+            Rt, p, ci, si = self._R[i].T, self._p[i], c[i], s[i]
+            # the parent's motion in joint i's frame (Rz(q_i)^T R_i^T), then the joint's own
+            v = _rz(Rt @ (v - _cross(p, w)), ci, si, -1.0)
+            w = _rz(Rt @ w, ci, si, -1.0)
+            a = _rz(Rt @ (a - _cross(p, alpha)), ci, si, -1.0)
+            alpha = _rz(Rt @ alpha, ci, si, -1.0)
+            if qd is not None:
+                qi = qd[i]
+                w[2] += qi
+                # (v, w) x (0, z dq): v x z dq and w x z dq
+                a[0] += v[1] * qi
+                a[1] -= v[0] * qi
+                alpha[0] += w[1] * qi
+                alpha[1] -= w[0] * qi
+            if qdd is not None:
+                alpha[2] += qdd[i]
+            f, n = self._inertia_times(i, a, alpha)
+            if qd is not None:  # + (v, w) x* I (v, w)
+                hf, hn = self._inertia_times(i, v, w)
+                f, n = f + _cross(w, hf), n + _cross(w, hn) + _cross(v, hf)
+            links.append((f, n))
+        tau = np.empty((rows, self.n))
+        f_child = n_child = np.zeros((3, rows))
+        for i in range(self.n - 1, -1, -1):
+            f, n = links[i]
+            f, n = f + f_child, n + n_child
+            tau[:, i] = n[2]
+            R, p, ci, si = self._R[i], self._p[i], c[i], s[i]
+            f_child = R @ _rz(f, ci, si, 1.0)
+            n_child = R @ _rz(n, ci, si, 1.0) + _cross(p, f_child)
+        if ddq is not None:
+            tau += self._armature * ddq
+        return tau
