@@ -107,7 +107,9 @@ def test_it_runs_in_the_simulator(hold: type[Hold]) -> None:
     assert run.status == "completed" and run.config["controller"] == "hold_for_test"
     # g_hat = g exactly and dq(0) = 0: the arm is at an equilibrium and stays there.
     np.testing.assert_allclose(run.q, np.broadcast_to(q0, run.q.shape), atol=1e-8)
-    np.testing.assert_allclose(run.tau[0], robot.gravity(q0), rtol=1e-12)
+    # (the output grid's torque is a batched recursion: rounding, relative to the largest)
+    g = robot.gravity(q0)
+    np.testing.assert_allclose(run.tau[0], g, rtol=1e-12, atol=1e-12 * np.abs(g).max())
 
 
 def test_registration_mistakes_are_clear(hold: type[Hold]) -> None:
