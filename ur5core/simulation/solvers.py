@@ -87,8 +87,9 @@ def make_solver(  # noqa: PLR0917 - scipy's own signature
             return _lu(A)
 
         solver.lu, solver.solve_lu, solver.fun = lu, _solve_lu, fun
-    elif isinstance(solver, LSODA):
+    elif isinstance(solver, LSODA) and hasattr(getattr(solver, "_lsoda_solver", None), "f"):
         solver._lsoda_solver.f = fun  # what scipy's ode calls back from the Fortran
+    # A scipy without these private attributes keeps its public path: slower, same states.
     return solver
 
 
@@ -96,4 +97,7 @@ def dense_states(solver: Any, t: F64) -> F64:
     """(m, n) the states of the solver's last step at the times ``t`` (m,) inside it."""
     if solver.t == solver.t_old:  # scipy's constant interpolant (never after a real step)
         return np.asarray(solver.dense_output()(t)).T
-    return solver._dense_output_impl()._call_impl(t).T
+    impl = getattr(solver, "_dense_output_impl", None)
+    if impl is None:  # a scipy without the private hook: its public, checked interpolant
+        return np.asarray(solver.dense_output()(t)).T
+    return impl()._call_impl(t).T
