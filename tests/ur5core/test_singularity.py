@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -157,3 +158,52 @@ def test_velocity_ellipsoid_is_the_svd_of_the_linear_jacobian(robot, rng) -> Non
     np.testing.assert_allclose(JJt @ R, R * ell.semi_axes[..., None, :] ** 2, atol=1e-10)
     with pytest.raises(ur5core.ShapeError):
         velocity_ellipsoid(robot.params, np.zeros(5))
+
+
+@pytest.mark.parametrize("name", ["shoulder_threshold", "elbow_threshold", "wrist_threshold"])
+def test_a_bad_threshold_is_named(robot, name) -> None:
+    with pytest.raises(ur5core.InvalidParameterError, match=rf"^{name} must"):
+        robot.singularity(np.zeros(6), **{name: 0.0})
+
+
+def test_near_means_strictly_below_the_threshold(robot) -> None:
+    """At q5 = pi/2 the wrist angle is pi/2 to the last bit (|cos q5| = 6e-17 is below half an
+    ulp of pi/2): a threshold of exactly pi/2 is not "below", the next float up is."""
+    q = np.array([0.3, -1.0, 1.2, -0.5, np.pi / 2, 0.2])
+    assert not robot.singularity(q, wrist_threshold=np.pi / 2).near_wrist
+    assert robot.singularity(q, wrist_threshold=np.nextafter(np.pi / 2, 4.0)).near_wrist
+
+
+def test_folded_arm_of_equal_links_has_elbow_zero_without_warnings(robot) -> None:
+    """a2 = a3 and q3 = pi: the wrist centre folds onto the shoulder (|o1 o3| = 0), the elbow
+    distance is 0 (the documented "folded" zero), flagged near, and no 0/0 warning escapes."""
+    params = robot.params.replace(a=[0.0, -0.4, -0.4, 0.0, 0.0, 0.0])
+    q = np.array([0.0, -0.3, np.pi, 0.2, 1.0, 0.0])
+    F = ur5core.kinematics.frames(params, q)
+    assert np.linalg.norm(F[3, :3, 3] - F[1, :3, 3]) < 1e-15  # shoulder and wrist meet
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = ur5core.singularity.singularity(params, q)
+    assert s.elbow == 0.0 and s.near_elbow and s.near
+
+
+def test_to_dict_keeps_the_values_and_flags(robot) -> None:
+    """At the elbow singularity (q3 = 0) the dict says near_elbow, and holds the numbers."""
+    q = np.array([0.3, -1.0, 0.0, -0.5, 1.1, 0.2])
+    d = robot.singularity(q).to_dict()
+    assert d["near_elbow"] is True and d["near"] is True and d["near_wrist"] is False
+    assert d["elbow"] == 0.0
+    np.testing.assert_allclose(d["det"], np.linalg.det(robot.jacobian(q)), atol=1e-15)
+    with pytest.raises(ur5core.ShapeError, match=r"batch \(2, 3\)"):
+        robot.singularity(np.zeros((2, 3, 6))).to_dict()
+
+
+@pytest.mark.parametrize("shape", [(), (7,)])
+def test_velocity_ellipsoid_of_one_configuration_and_a_flat_batch(robot, rng, shape) -> None:
+    from ur5core.singularity import velocity_ellipsoid
+
+    q = rng.uniform(-np.pi, np.pi, size=(*shape, 6))
+    ell = velocity_ellipsoid(robot.params, q)
+    sv = np.linalg.svd(robot.jacobian(q)[..., :3, :], compute_uv=False)
+    np.testing.assert_allclose(ell.semi_axes, sv[..., ::-1], rtol=1e-7, atol=1e-12)
+    assert ell.axes.shape == (*shape, 3, 3)

@@ -3,6 +3,8 @@ the Hamilton product, round trips, and hypothesis over batch shapes."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -143,3 +145,41 @@ def test_bad_input_is_a_ur5_error(call, error) -> None:
     with pytest.raises(error) as info:
         call()
     assert isinstance(info.value, UR5Error) and str(info.value)
+
+
+def test_half_turns_one_at_a_time_and_batched_agree() -> None:
+    """w = 0 (a half turn about a unit axis u: q = (0, +-u)): the single-rotation path and
+    the batched path choose the same of the two signs."""
+    axes = np.array([[1.0, 0.0, 0.0], [1.0, -1.0, 0.0], [1.0, 0.0, -1.0]])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    batched = quaternion_wxyz(HALF_TURNS)
+    for Ri, u, qb in zip(HALF_TURNS, axes, batched, strict=True):
+        single = quaternion_wxyz(Ri)
+        np.testing.assert_allclose(single, qb, atol=1e-12)
+        assert single[0] == 0.0 and same_rotation(single, np.concatenate([[0.0], u]))
+
+
+@pytest.mark.parametrize(
+    ("call", "words"),
+    [
+        (lambda: quaternion_wxyz(np.full((3, 3), np.nan)), [r"^R/T must", "finite"]),
+        (lambda: quaternion_wxyz(np.eye(2)), [r"^R/T must", r"\(\.\.\., 3, 3\)", r"\(2, 2\)"]),
+        (
+            lambda: quaternion_wxyz([[1.0, 0.0], [0.0, 1.0, 0.0]]),
+            [r"^R/T must", r"ragged sequence$"],
+        ),
+        (lambda: quaternion_wxyz(2.0 * np.eye(3)), [r"^R/T: 1 of 1 matrices are not rotations"]),
+        (lambda: rotation_matrix([np.nan, 0.0, 0.0, 1.0]), [r"^quaternion_wxyz must be finite"]),
+        (lambda: rotation_matrix(np.zeros(4)), [r"^quaternion_wxyz must not be zero"]),
+        (lambda: pose_from_position_quaternion([0.0, 0.0], [1.0, 0, 0, 0]), [r"^position must"]),
+        (
+            lambda: pose_from_position_quaternion(np.zeros((2, 3)), np.ones((3, 4))),
+            [r"\bposition\(2, 3\), quaternion_wxyz\(3,\)$"],
+        ),
+    ],
+)
+def test_error_messages_name_what_is_wrong(call, words) -> None:
+    with pytest.raises(UR5Error) as info:
+        call()
+    for word in words:
+        assert re.search(word, str(info.value)), (word, str(info.value))
