@@ -96,9 +96,21 @@ def _perturbed(kind: str) -> np.ndarray:
 def test_every_rigidity_condition_is_checked_on_both_paths(kind) -> None:
     T = _perturbed(kind)
     params = ur5core.UR5Params()
-    for pose in (T, T[None]):
-        with pytest.raises(ur5core.InvalidParameterError, match="rigid transform"):
-            IK.ik(params, pose)
+    with pytest.raises(ur5core.InvalidParameterError, match=r"rigid transform.*0 0 0 1\)$"):
+        IK.ik(params, T)
+    with pytest.raises(ur5core.InvalidParameterError, match=r"rigid transform.*1 of the 1 poses"):
+        IK.ik(params, T[None])
+
+
+def test_a_wrist_centre_on_the_joint_1_axis_is_out_of_reach_without_warnings() -> None:
+    """With the shoulder offset d4 > 0 a wrist centre on the joint-1 axis (r = 0) is out of
+    reach (module docstring); the batched path says so without a 0/0 or x/0 warning."""
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.0, 0.4]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = IK.ik(ur5core.UR5Params(), T[None])
+    assert not sol.valid.any() and np.isnan(sol.q).all()
 
 
 def test_a_bad_pose_in_an_early_chunk_is_counted() -> None:
@@ -147,7 +159,7 @@ def test_ik_collision_of_invalid_slots_and_its_margin() -> None:
         np.testing.assert_array_equal(bc.colliding[valid], ref.colliding)
         np.testing.assert_allclose(bc.min_distance[valid], ref.min_distance)
         assert not bc.colliding[~valid].any() and np.isnan(bc.min_distance[~valid]).all()
-        assert np.isnan(bc.witness[~valid].astype(float)).all()
+        assert bc.witness.dtype == np.float64 and np.isnan(bc.witness[~valid]).all()
         assert all(c is None for c in bc.closest[~valid])
     assert IK.ik_collision(params, sol, margin=0.5).colliding[valid].any()  # a wide margin
 
