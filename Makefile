@@ -132,7 +132,8 @@ bench: $(VENV)/.installed-bench
 # MUTATE: the modules or folders whose mutants run, e.g. make mutation MUTATE="ur5core/collision.py".
 # One child: the fast library tests judge every mutant, and the machine is shared.
 # The default is what finishes in about 30 minutes here (docs/testing.md has the scope and why).
-MUTATE ?= ur5core/metrics.py ur5core/branches.py ur5core/simulation/schedule.py
+MUTATE ?= ur5core/metrics.py ur5core/branches.py ur5core/simulation/schedule.py \
+	ur5core/singularity.py ur5core/transforms.py ur5core/ik.py
 MUTATION_CHILDREN ?= 1
 mutation: $(VENV)/.installed-mutation
 	$(BIN)/mutmut run --max-children $(MUTATION_CHILDREN) \

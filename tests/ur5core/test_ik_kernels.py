@@ -96,7 +96,9 @@ def _perturbed(kind: str) -> np.ndarray:
 def test_every_rigidity_condition_is_checked_on_both_paths(kind) -> None:
     T = _perturbed(kind)
     params = ur5core.UR5Params()
-    with pytest.raises(ur5core.InvalidParameterError, match=r"rigid transform.*0 0 0 1\)$"):
+    with pytest.raises(
+        ur5core.InvalidParameterError, match=r"rigid transform.*last row 0 0 0 1\)$"
+    ):
         IK.ik(params, T)
     with pytest.raises(ur5core.InvalidParameterError, match=r"rigid transform.*1 of the 1 poses"):
         IK.ik(params, T[None])
