@@ -89,8 +89,11 @@ def test_json_schema_is_consistent(cid: str) -> None:
         assert prop["type"] in ("number", "integer", "boolean", "array")
         assert prop["description"]
         if prop["type"] == "array":
-            n = 6 if p.kind == "vector6" else 3
-            assert prop["minItems"] == prop["maxItems"] == n
+            # The length is the one the kind declares ("vector6", "vector3", "vector36"),
+            # and the default has it too.
+            assert p.kind.startswith("vector")
+            n = int(p.kind.removeprefix("vector"))
+            assert prop["minItems"] == prop["maxItems"] == n == len(p.default)
             lo, hi = prop["items"]["minimum"], prop["items"]["maximum"]
             assert all(lo <= x <= hi for x in prop["default"])
         elif prop["type"] == "number":

@@ -94,7 +94,7 @@ def _gamma(default: float) -> Any:
         0.0,
         1e4,
         "",
-        "adaptation gain gamma (Gamma = gamma I on the base parameters)",
+        "adaptation gain gamma (Gamma = gamma diag(gamma_weights) on the base parameters)",
     )
 
 
