@@ -193,6 +193,13 @@ def test_token_guard_on_create_and_delete_reads_stay_open(tmp_path) -> None:
         )
         assert c.get("/api/runs").status_code == 200
         assert c.post("/api/fk", json={"q": Q}).status_code == 200
+        # An identification job is created work too: guarded like a run.
+        bad = {"excitation": {"harmonics": 0}}
+        r = c.post("/api/identification/jobs", json=bad)
+        assert r.status_code == 401 and r.headers["WWW-Authenticate"] == "Bearer"
+        r = c.post("/api/identification/jobs", json=bad,
+                   headers={"Authorization": "Bearer s3cret-token"})  # fmt: skip
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "harmonics"
 
 
 RUN_KEYS = [
