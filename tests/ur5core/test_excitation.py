@@ -58,3 +58,35 @@ def test_default_design_beats_the_median_random_trajectory(default_design):
     if median / cond < 10.0:
         pytest.xfail(f"optimized {cond:.0f} vs random median {median:.0f}: "
                      f"{median / cond:.1f}x, goal 10x")  # fmt: skip
+
+
+@pytest.mark.parametrize("floor_z", [0.0, -0.3, 0.2])
+def test_floor_constraint_keeps_the_heights_above_the_environments_floor(floor_z):
+    """At the home posture (upper arm and forearm straight up) the elbow is at
+    d1 + a2 = 0.089159 + 0.425 m and wrist 1 at d1 + a2 + a3 (+ 0.39225 m), UR's DH values:
+    the constraint is their height above floor_z less the margins."""
+    from ur5core.identification.fourier import FourierTrajectory
+    from ur5core.identification.safety import FLOOR_HEIGHTS, FloorConstraint
+
+    home = np.array([0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0])
+    still = FourierTrajectory(home, np.zeros((6, 3)), np.zeros((6, 3)), 10.0)
+    t = np.linspace(0.0, 10.0, 4, endpoint=False)
+    fun = FloorConstraint(ur5core.UR5Params(), t, 3, 10.0, floor_z).fun(still.to_vector())
+    values = fun.reshape(4, len(FLOOR_HEIGHTS))
+    elbow, wrist1 = 0.089159 + 0.425, 0.089159 + 0.425 + 0.39225
+    np.testing.assert_allclose(values[:, 0], elbow - floor_z - FLOOR_HEIGHTS[3], atol=1e-9)
+    np.testing.assert_allclose(values[:, 1], wrist1 - floor_z - FLOOR_HEIGHTS[4], atol=1e-9)
+
+
+def test_no_floor_means_no_floor_constraint():
+    from ur5core.collision import Environment
+    from ur5core.identification.excitation import _floor_constraints
+
+    t = np.linspace(0.0, 10.0, 8, endpoint=False)
+    p = ur5core.UR5Params()
+    assert _floor_constraints(p, t, 3, 10.0, Environment(floor_z=None)) == []
+    lowered = _floor_constraints(p, t, 3, 10.0, Environment(floor_z=-0.5))
+    default = _floor_constraints(p, t, 3, 10.0, None)
+    x = np.zeros(6 * 7)
+    x[:6] = [0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0]  # q0 first (FourierTrajectory.to_vector)
+    np.testing.assert_allclose(lowered[0]["fun"](x) - default[0]["fun"](x), 0.5, atol=1e-12)

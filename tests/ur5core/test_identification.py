@@ -105,6 +105,8 @@ def test_condition_gradient_matches_finite_differences(design):
 def test_excitation_rejects_bad_input():
     with pytest.raises(ur5core.UR5Error, match="harmonics"):
         idn.excitation(harmonics=0)
+    with pytest.raises(ur5core.UR5Error, match="harmonics"):  # at rest at t = 0: no motion
+        idn.excitation(harmonics=1, max_iterations=0, n_random=1)
     with pytest.raises(ur5core.UR5Error, match="dq_max"):
         idn.excitation(dq_max=[5.0] * 6)
     with pytest.raises(ur5core.UR5Error, match="quality"):

@@ -18,7 +18,8 @@ The design minimizes ``log cond(W)`` of the stacked regressor ``W`` (base regres
 SLSQP (scipy.optimize) under the linear constraints, on a smooth upper bound of it
 (:func:`.objective.soft_log_condition`: the plain ``log cond`` is not differentiable where
 the extreme eigenvalues cross and SLSQP stalls there), from the best of ``n_random`` random
-draws. The bounds are checked afterwards on a grid of 1000 points per period; the
+draws. The limits are linear constraints at the design's ``n_samples`` points per period,
+and checked afterwards on a grid of 1000 points per period; the
 oscillating part is shrunk about ``q0`` if a sample between grid points overshoots, which
 keeps every limit (all three scale linearly with the amplitude), and again if the arm would
 touch itself or the floor (:mod:`.safety`).
@@ -101,7 +102,7 @@ class Excitation:
         n_samples: samples per period used for the condition number.
         iterations: optimizer iterations; ``success``: scipy's flag; ``message``: its text.
         q_min, q_max: (6,) position bounds [rad]; ``dq_max`` (6,) [rad/s]; ``ddq_max`` (6,)
-            [rad/s^2]: the limits the trajectory keeps (checked on a 10x finer grid).
+            [rad/s^2]: the limits the trajectory keeps (checked on 1000 points per period).
         params: the description (geometry) the regressor belongs to.
     """
 
@@ -249,6 +250,17 @@ class _ClearDraws:
         return shrunk
 
 
+def _floor_constraints(p: UR5Params, t: F64, harmonics: int, period: float,
+                       environment: Environment | None) -> list[dict[str, object]]:  # fmt: skip
+    """The SLSQP floor constraint at the environment's floor (None: the mounting plane
+    ``z = 0``), none when the environment has no floor."""
+    floor_z = 0.0 if environment is None else environment.floor_z
+    if floor_z is None:
+        return []
+    floor = FloorConstraint(p, t, harmonics, period, floor_z)
+    return [{"type": "ineq", "fun": floor.fun, "jac": floor.jac}]
+
+
 def _optimize(  # noqa: PLR0917
     p: UR5Params,
     start: FourierTrajectory,
@@ -256,10 +268,10 @@ def _optimize(  # noqa: PLR0917
     bounds: tuple[F64, F64, F64, F64],
     max_iterations: int,
     say: Callable[[float], None],
+    environment: Environment | None,
 ) -> scipy.optimize.OptimizeResult:
     """SLSQP on the smooth log condition number under the sampled linear limits."""
     G, g, E = _linear_constraints(t, start.harmonics, start.period, bounds)
-    floor = FloorConstraint(p, t, start.harmonics, start.period)
     step = itertools.count(1)
     return scipy.optimize.minimize(
         LogCondition(p, t, start.harmonics, start.period),
@@ -269,7 +281,7 @@ def _optimize(  # noqa: PLR0917
         constraints=[
             {"type": "ineq", "fun": lambda x: g - G @ x, "jac": lambda x: -G},
             {"type": "eq", "fun": lambda x: E @ x, "jac": lambda x: E},
-            {"type": "ineq", "fun": floor.fun, "jac": floor.jac},
+            *_floor_constraints(p, t, start.harmonics, start.period, environment),
         ],
         options={"maxiter": max_iterations, "ftol": 1e-6},
         callback=lambda _x: say(0.1 + 0.9 * min(1.0, next(step) / max(1, max_iterations))),
@@ -297,9 +309,12 @@ def excitation(  # noqa: PLR0913
 
     Args:
         params: the arm (geometry and limits); default ``UR5Params()``.
-        harmonics: Fourier harmonics per joint; period: base period [s].
-        n_samples: samples per period at which the condition number (and the limits, 4x
-            as many) are evaluated.
+        harmonics: Fourier harmonics per joint, at least 2 (at rest at t = 0 forces a single
+            harmonic's coefficients to 0: no motion); period: base period [s].
+        n_samples: samples per period at which the design's condition number and the
+            optimizer's limits are evaluated (the limits are then checked, and kept by
+            shrinking, on 1000 points per period; the reported condition numbers are on
+            :data:`DENSE_SAMPLES`).
         q_center, q_range: the position window ``q_center +- q_range`` [rad] (default the
             UR's home posture ``[0, -pi/2, 0, -pi/2, 0, 0]`` +- pi/2), clipped to the limits.
         dq_max: (6,) speed bounds [rad/s], default the joint limits (3.15).
@@ -321,7 +336,7 @@ def excitation(  # noqa: PLR0913
         raise InvalidParameterError(f"quality must be 'fast' or 'full', got {quality!r}")
     if quality == "full":
         n_samples, max_iterations, n_random = max(n_samples, 200), max(max_iterations, 300), 20
-    checks = (("harmonics", harmonics, 1), ("n_samples", n_samples, 10),
+    checks = (("harmonics", harmonics, 2), ("n_samples", n_samples, 10),
               ("max_iterations", max_iterations, 0), ("n_random", n_random, 1))  # fmt: skip
     for name, v, lo in checks:
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
@@ -333,21 +348,31 @@ def excitation(  # noqa: PLR0913
     say = progress or (lambda _f: None)
 
     draw = _ClearDraws(p, rng, harmonics, period, bounds, environment=environment)
-    randoms = [draw() for _ in range(n_random)]
+
+    def drawn(k: int) -> FourierTrajectory:
+        say(0.1 * k / (2 * n_random))  # the draws (and their collision checks) take ~10 %
+        return draw()
+
+    randoms = [drawn(k) for k in range(n_random)]
     conds = [_condition(p, r, t) for r in randoms]
     start = randoms[int(np.argmin(conds))]
     # The comparison: fresh draws (not the optimizer's start), on the dense grid.
     dense = np.linspace(0.0, period, DENSE_SAMPLES, endpoint=False)
-    compare = [_condition(p, draw(), dense) for _ in range(n_random)]
+    compare = [_condition(p, drawn(n_random + k), dense) for k in range(n_random)]
     say(0.1)
 
-    res = _optimize(p, start, t, bounds, max_iterations, say)
+    res = _optimize(p, start, t, bounds, max_iterations, say, environment)
     best = shrink_until_clear(p, _fit_bounds(FourierTrajectory.from_vector(res.x, period),
                                              bounds), environment)  # fmt: skip
     if best is None or _condition(p, best, t) > min(conds):
         best = start  # the optimizer wandered off (or into a collision): keep the start
     cond = _condition(p, best, dense)
     c_start = _condition(p, start, dense)
+    if not np.isfinite(cond):
+        raise InvalidParameterError(
+            f"the design's condition number is {cond}: the trajectory does not excite every "
+            "base parameter (widen q_range, dq_max or ddq_max, or use more harmonics)"
+        )
     return Excitation(
         trajectory=best,
         condition=cond,

@@ -70,18 +70,21 @@ def _scaled(traj: FourierTrajectory, s: float) -> FourierTrajectory:
 
 
 class FloorConstraint:
-    """The design's floor constraint ``z_j(q(t_k)) - FLOOR_HEIGHTS[j] >= 0`` at the design
+    """The design's floor constraint ``z_j(q(t_k)) - floor_z - FLOOR_HEIGHTS[j] >= 0`` at the design
     samples, with its exact Jacobian in the Fourier coefficients (Pinocchio's joint
     Jacobians chained with the linear map from coefficients to q): SLSQP keeps the wrist
     off the floor while it optimizes, instead of a shrink afterwards costing excitation."""
 
-    def __init__(self, params: UR5Params, t: F64, harmonics: int, period: float) -> None:
+    def __init__(self, params: UR5Params, t: F64, harmonics: int, period: float,
+                 floor_z: float = 0.0) -> None:  # fmt: skip
+        """``floor_z``: the floor's height in the base frame [m] (``Environment.floor_z``);
+        the heights are kept above it."""
         self.model = pin.Model(_model(params).model)
         self.data = self.model.createData()
         self.t, self.h, self.period = t, harmonics, period
         self.Bq = basis(t, harmonics, period)[0]
         self.joints = list(FLOOR_HEIGHTS)
-        self.heights = np.array([FLOOR_HEIGHTS[j] for j in self.joints])
+        self.heights = np.array([FLOOR_HEIGHTS[j] for j in self.joints]) + float(floor_z)
         self._x: F64 | None = None
         self._value: F64 = np.zeros(0)
         self._jac: F64 = np.zeros((0, 0))
