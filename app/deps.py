@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import secrets
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
+from fastapi.responses import JSONResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 import ur5core
@@ -14,7 +15,15 @@ from .config import Settings
 from .errors import FieldError
 from .runs.service import RunService
 
-__all__ = ["RequireToken", "RobotDep", "RunsDep", "SettingsDep", "check_batch"]
+__all__ = [
+    "RequireToken",
+    "RobotDep",
+    "RunsDep",
+    "SettingsDep",
+    "accepted",
+    "app_service",
+    "check_batch",
+]
 
 
 async def get_settings(request: Request) -> Settings:
@@ -25,11 +34,23 @@ async def get_robot(request: Request) -> ur5core.UR5:
     return request.app.state.robot  # type: ignore[no-any-return]
 
 
+def app_service(request: Request, attr: str, what: str) -> Any:
+    """``request.app.state.<attr>``, made in the lifespan: a 503 "``what`` is not running"
+    only outside it (an app that was never started)."""
+    service = getattr(request.app.state, attr, None)
+    if service is None:
+        raise HTTPException(503, f"{what} is not running")
+    return service
+
+
+def accepted(view: dict[str, Any]) -> JSONResponse:
+    """The 202 of a route that queued work: its view, ``Location`` its ``urls.self``."""
+    return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
+
+
 async def get_runs(request: Request) -> RunService:
-    runs = getattr(request.app.state, "runs", None)
-    if runs is None:  # only outside the lifespan (an app that was never started)
-        raise HTTPException(503, "the run service is not running")
-    return runs  # type: ignore[no-any-return]
+    runs: RunService = app_service(request, "runs", "the run service")
+    return runs
 
 
 _bearer = HTTPBearer(auto_error=False, description="Needed only when UR5_API_TOKEN is set.")

@@ -17,7 +17,7 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 from starlette.concurrency import run_in_threadpool
 
 from .._json import nested
-from ..deps import RequireToken, RunsDep
+from ..deps import RequireToken, RunsDep, accepted
 from ..errors import NotFoundError
 from ..schemas import RunAccepted, RunPage, RunRequest, RunView
 from .streams import SharedArrays, csv_blocks, off_stride_tail, sse_pieces
@@ -59,7 +59,7 @@ def create_run(body: RunRequest, runs: RunsDep) -> JSONResponse:
     override it) or a controller by id with its parameters, validated against the
     controller's schema. Answers 202 with the run's id, status and URLs."""
     view = runs.submit(body, source="api")
-    return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
+    return accepted(view)
 
 
 @router.get("", responses={200: {"model": RunPage}})

@@ -16,7 +16,7 @@ from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from pydantic import BaseModel, ConfigDict, Field
 
-from ..deps import RequireToken
+from ..deps import RequireToken, accepted, app_service
 from ..errors import NotFoundError
 from ..studies.service import ConflictError, StudyService
 
@@ -48,10 +48,8 @@ class StudyRequest(BaseModel):
 
 
 async def get_studies(request: Request) -> StudyService:
-    service = getattr(request.app.state, "studies", None)
-    if service is None:
-        raise HTTPException(503, "the study service is not running")
-    return service  # type: ignore[no-any-return]
+    service: StudyService = app_service(request, "studies", "the study service")
+    return service
 
 
 StudiesDep = Annotated[StudyService, Depends(get_studies)]
@@ -84,7 +82,7 @@ def create_study(
     [mean, sd]} | {"choice": [...]}}); optional ``metrics``, ``success`` ({metric: upper
     bound}), ``keep_trajectories``, ``label``. Answers 202 with its id and URLs."""
     view = service.submit(body.model_dump(exclude_none=True))
-    return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
+    return accepted(view)
 
 
 @router.get("")
