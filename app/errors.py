@@ -25,6 +25,7 @@ __all__ = [
     "FieldError",
     "NotFoundError",
     "QueueFullError",
+    "error_body",
     "install_exception_handlers",
 ]
 
@@ -111,6 +112,37 @@ def _jsonable_errors(errors: Sequence[dict[str, object]]) -> list[dict[str, obje
     return out
 
 
+#: The exception classes :func:`error_body` answers with a 4xx/5xx of their own.
+_MAPPED = (FieldError, NotFoundError, QueueFullError, StoreError, StoreCorruptError,
+           ConflictError, UR5Error)  # fmt: skip
+
+
+def error_body(exc: BaseException, where: str) -> tuple[int, dict[str, Any], dict[str, str] | None]:
+    """``(status, body, headers)`` of the answer to ``exc``: the exception handlers' and a
+    background job's (:mod:`app.jobs`), so a job fails with the status its request would get.
+
+    Anything not listed (a bug, not bad input) is a 500 that leaks nothing: logged with
+    ``where`` and an ``error_id`` the client can quote."""
+    if isinstance(exc, FieldError):
+        return 422, {"detail": exc.to_detail()}, None
+    if isinstance(exc, NotFoundError):
+        return 404, {"detail": str(exc)}, None
+    if isinstance(exc, QueueFullError):
+        return 429, {"detail": str(exc)}, {"Retry-After": str(exc.retry_after)}
+    if isinstance(exc, StoreError):
+        return exc.status_code, {"detail": str(exc)}, {"Retry-After": "30"}
+    if isinstance(exc, StoreCorruptError | ConflictError):
+        return 409, {"detail": str(exc)}, None
+    if isinstance(exc, UnknownNameError):
+        return 404, {"detail": str(exc)}, None
+    if isinstance(exc, UR5Error):
+        item = {"loc": ["body"], "msg": str(exc), "type": type(exc).__name__}
+        return 422, {"detail": [item]}, None
+    error_id = uuid.uuid4().hex[:12]
+    log.exception("internal error %s on %s", error_id, where, exc_info=exc)
+    return 500, {"detail": "internal error", "error_id": error_id}, None
+
+
 def install_exception_handlers(app: FastAPI) -> None:
     """Register the handlers on ``app``."""
 
@@ -118,42 +150,12 @@ def install_exception_handlers(app: FastAPI) -> None:
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse({"detail": _jsonable_errors(exc.errors())}, status_code=422)
 
-    @app.exception_handler(FieldError)
-    async def _field(request: Request, exc: FieldError) -> JSONResponse:
-        return JSONResponse({"detail": exc.to_detail()}, status_code=422)
+    async def _mapped(request: Request, exc: Exception) -> JSONResponse:
+        status, body, headers = error_body(exc, f"{request.method} {request.url.path}")
+        return JSONResponse(body, status_code=status, headers=headers)
 
-    @app.exception_handler(NotFoundError)
-    async def _not_found(request: Request, exc: NotFoundError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=404)
-
-    @app.exception_handler(QueueFullError)
-    async def _queue_full(request: Request, exc: QueueFullError) -> JSONResponse:
-        return JSONResponse(
-            {"detail": str(exc)},
-            status_code=429,
-            headers={"Retry-After": str(exc.retry_after)},
-        )
-
-    @app.exception_handler(StoreError)
-    async def _store(request: Request, exc: StoreError) -> JSONResponse:
-        return JSONResponse(
-            {"detail": str(exc)}, status_code=exc.status_code, headers={"Retry-After": "30"}
-        )
-
-    @app.exception_handler(StoreCorruptError)
-    async def _corrupt(request: Request, exc: StoreCorruptError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=409)
-
-    @app.exception_handler(ConflictError)
-    async def _conflict(request: Request, exc: ConflictError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=409)
-
-    @app.exception_handler(UR5Error)
-    async def _ur5(request: Request, exc: UR5Error) -> JSONResponse:
-        if isinstance(exc, UnknownNameError):
-            return JSONResponse({"detail": str(exc)}, status_code=404)
-        detail = [{"loc": ["body"], "msg": str(exc), "type": type(exc).__name__}]
-        return JSONResponse({"detail": detail}, status_code=422)
+    for cls in _MAPPED:
+        app.add_exception_handler(cls, _mapped)  # type: ignore[arg-type]
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
@@ -169,12 +171,7 @@ def install_exception_handlers(app: FastAPI) -> None:
             {"detail": exc.detail}, status_code=exc.status_code, headers=exc.headers
         )
 
-    @app.exception_handler(Exception)
-    async def _internal(request: Request, exc: Exception) -> JSONResponse:
-        # A bug, not bad input: log it with an id the client can quote, leak nothing.
-        error_id = uuid.uuid4().hex[:12]
-        log.exception("internal error %s on %s %s", error_id, request.method, request.url.path)
-        return JSONResponse({"detail": "internal error", "error_id": error_id}, status_code=500)
+    app.add_exception_handler(Exception, _mapped)  # type: ignore[arg-type]
 
 
 class BodyLimitMiddleware:

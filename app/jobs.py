@@ -11,6 +11,14 @@ Jobs execute one at a time (``workers`` threads, default 1) in this process: the
 numpy, scipy and Pinocchio, which release the interpreter in their kernels, so the event
 loop keeps answering. Finished jobs are kept in memory (the newest ``keep``; older ones are
 forgotten, a 404) and are lost on restart: a result is a response, not a record.
+
+A failed job's ``error`` is ``{"status", "detail"[, "error_id"]}`` as
+:func:`app.errors.error_body` answers the same exception on a request (a ``UR5Error`` a
+422, an unexpected exception a logged 500 with only an ``error_id``). :meth:`JobTable.run`
+is the synchronous form (submit and wait), so a synchronous route shares the queue bound.
+On :meth:`JobTable.shutdown` the queued jobs are dropped and a running job's next
+``report`` raises :class:`JobCancelled`, so it stops within one progress step instead of
+holding the process past a container's stop grace period.
 """
 
 from __future__ import annotations
@@ -24,12 +32,19 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import FieldError, NotFoundError, QueueFullError
+from .errors import NotFoundError, QueueFullError, error_body
 
-__all__ = ["Job", "JobTable", "Report"]
+__all__ = ["Job", "JobCancelled", "JobTable", "Report"]
+
+#: How long :meth:`JobTable.shutdown` waits for a running job to reach its next report [s].
+SHUTDOWN_WAIT = 5.0
 
 Report = Callable[[float, str], None]
 """``report(fraction in [0, 1], stage)``: what a job calls as it progresses."""
+
+
+class JobCancelled(Exception):  # noqa: N818 (a signal, not an error of the job)
+    """Raised by ``report`` once the table shuts down: the job stops there."""
 
 
 @dataclass
@@ -46,6 +61,7 @@ class Job:
     finished: float | None = None
     result: Any = None
     error: Any = None
+    ended: threading.Event = field(default_factory=threading.Event, repr=False)
 
     def view(self) -> dict[str, Any]:
         return {"id": self.id, "kind": self.kind, "status": self.status,
@@ -63,9 +79,21 @@ class JobTable:
         self._lock = threading.Lock()
         self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ur5-job")
         self._durations: list[float] = []
+        self._closing = False
 
     def submit(self, kind: str, fn: Callable[[Report], Any]) -> dict[str, Any]:
         """Queue ``fn``; a 429 (:class:`QueueFullError`) when ``queue_size`` already wait."""
+        return self._submit(kind, fn)[1]
+
+    def run(self, kind: str, fn: Callable[[Report], Any]) -> dict[str, Any]:
+        """Queue ``fn`` like :meth:`submit` and wait for it: its final view."""
+        job = self._submit(kind, fn)[0]
+        job.ended.wait()
+        with self._lock:
+            return job.view()
+
+    def _submit(self, kind: str, fn: Callable[[Report], Any]) -> tuple[Job, dict[str, Any]]:
+        """The job and its view as queued (before a worker can start it)."""
         with self._lock:
             pending = sum(j.status in ("queued", "running") for j in self._jobs.values())
             waiting = max(0, pending - self.workers)
@@ -73,14 +101,14 @@ class JobTable:
                 raise QueueFullError(
                     f"{waiting} identification jobs are waiting (UR5_QUEUE_SIZE "
                     f"{self.queue_size}); retry later",
-                    retry_after=self._retry_after(waiting),
+                    retry_after=self._retry_after(),
                 )
             job = Job(id=uuid.uuid4().hex[:12], kind=kind)
             self._jobs[job.id] = job
             self._forget_old()
             view = job.view()
         self._pool.submit(self._run, job, fn)
-        return view
+        return job, view
 
     def get(self, job_id: str) -> dict[str, Any]:
         with self._lock:
@@ -90,25 +118,40 @@ class JobTable:
                                     f"{self.keep} finished)")  # fmt: skip
             return job.view()
 
-    def shutdown(self) -> None:
+    def shutdown(self, wait: float = SHUTDOWN_WAIT) -> None:
+        """Drop the queued jobs, make the running ones' next report raise
+        :class:`JobCancelled`, and wait up to ``wait`` seconds for them to stop."""
+        with self._lock:
+            self._closing = True
+            queued = [j for j in self._jobs.values() if j.status == "queued"]
+            running = [j for j in self._jobs.values() if j.status == "running"]
         self._pool.shutdown(wait=False, cancel_futures=True)
+        for job in queued:
+            self._end(job, "failed", error=_CANCELLED)
+        end = time.monotonic() + wait
+        for job in running:
+            job.ended.wait(max(0.0, end - time.monotonic()))
 
     def _run(self, job: Job, fn: Callable[[Report], Any]) -> None:
         with self._lock:
+            if job.status != "queued":  # dropped by shutdown meanwhile
+                return
             job.status, job.stage, job.started = "running", "starting", time.time()
 
         def report(fraction: float, stage: str) -> None:
             with self._lock:
+                if self._closing:
+                    raise JobCancelled(job.id)
                 job.progress = min(1.0, max(job.progress, float(fraction)))
                 job.stage = stage
 
         try:
             result = fn(report)
-        except FieldError as exc:  # a value only the computation could judge: the 422 body
-            self._end(job, "failed", error={"status": 422, "detail": exc.to_detail()})
-        except Exception as exc:  # noqa: BLE001 (reported to the client, not raised)
-            self._end(job, "failed", error={"status": 500, "detail": f"{type(exc).__name__}: "
-                                            f"{exc}"})  # fmt: skip
+        except JobCancelled:
+            self._end(job, "failed", error=_CANCELLED)
+        except Exception as exc:  # noqa: BLE001 (answered like the same request's error)
+            status, body, _headers = error_body(exc, f"{job.kind} job {job.id}")
+            self._end(job, "failed", error={"status": status, **body})
         else:
             self._end(job, "done", result=result)
 
@@ -120,13 +163,24 @@ class JobTable:
                 job.progress = 1.0
             if job.started is not None:
                 self._durations = [*self._durations[-9:], job.finished - job.started]
+        job.ended.set()
 
-    def _retry_after(self, waiting: int) -> int:
-        """Seconds until a place frees: the waiting jobs at the mean of the last durations."""
+    def _retry_after(self) -> int:
+        """Seconds until a place in the full queue frees (called under the lock): the queue
+        moves when a running job ends, so the soonest running job's expected remaining time
+        (the mean of the last durations, 2 s before any, less its elapsed time). Not the
+        wait until a new job would start (that adds the queued jobs ahead): a retry after
+        this long finds a free place, which is what ``Retry-After`` promises."""
         mean = sum(self._durations) / len(self._durations) if self._durations else 2.0
-        return max(1, round(mean * max(1, waiting) / 2))
+        now = time.time()
+        left = [mean - (now - j.started) for j in self._jobs.values()
+                if j.status == "running" and j.started is not None]  # fmt: skip
+        return max(1, round(min(left, default=mean)))
 
     def _forget_old(self) -> None:
         done = [k for k, j in self._jobs.items() if j.status in ("done", "failed")]
         for k in done[: max(0, len(done) - self.keep)]:
             del self._jobs[k]
+
+
+_CANCELLED = {"status": 503, "detail": "the server shut down before the job finished"}

@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Depends, HTTPException, Path, Request
+from fastapi import APIRouter, Depends, Path, Request
 from fastapi.responses import JSONResponse
 
 from ur5core import UR5Params
@@ -24,7 +24,7 @@ from ur5core import identification as idn
 from ur5core.errors import UR5Error
 from ur5core.regressor import base_parameters
 
-from ..deps import RequireToken
+from ..deps import RequireToken, accepted, app_service
 from ..errors import FieldError
 from ..jobs import JobTable, Report
 from ..runs.spec import _params, _variation
@@ -46,10 +46,8 @@ router = APIRouter(prefix="/api", tags=["identification"])
 
 def get_jobs(request: Request) -> JobTable:
     """The app's job table (made in the lifespan: ``queue_size`` waiting jobs, like runs)."""
-    jobs = getattr(request.app.state, "identification_jobs", None)
-    if jobs is None:  # only outside the lifespan (an app that was never started)
-        raise HTTPException(503, "the identification jobs are not running")
-    return jobs  # type: ignore[no-any-return]
+    jobs: JobTable = app_service(request, "identification_jobs", "the identification job table")
+    return jobs
 
 
 JobsDep = Annotated[JobTable, Depends(get_jobs)]
@@ -172,18 +170,31 @@ def _identify(body: IdentificationRequest, report: Report | None = None) -> Iden
     val = None
     if body.validate_on == "second_trajectory":
         say(0.92, "validate")
-        other = idn.excitation(plant, max_iterations=0, seed=ex.seed + 1, **design_args)
+        # One random draw (no optimization, no comparison): the validation trajectory only.
+        other = idn.excitation(plant, max_iterations=0, seed=ex.seed + 1,
+                               **{**design_args, "n_random": 1})  # fmt: skip
         val = idn.validate(result, _experiment(other.trajectory, plant, body, 1))
     return _response(result, val, true=true, design=design)
 
 
-@router.post("/identification")
-def identification(body: IdentificationRequest) -> IdentificationResponse:
+@router.post(
+    "/identification",
+    response_model=IdentificationResponse,
+    responses={429: {"description": "the job queue is full (Retry-After)"}},
+)
+def identification(body: IdentificationRequest, jobs: JobsDep) -> Any:
     """Design an excitation (condition number vs random designs), simulate the experiment on
     the plant, identify the base parameters and friction (with standard deviations and the
-    error against the plant's true values) and validate on a second trajectory. Synchronous:
+    error against the plant's true values) and validate on a second trajectory. Synchronous,
+    but run through the job table and waited for (tens of seconds at the defaults): it
+    shares the jobs' one worker and queue bound (429 with ``Retry-After`` when full).
     ``POST /api/identification/jobs`` runs the same in the background with progress."""
-    return _identify(body)
+    _plant(body)  # the plant's 422s before queueing
+    view = jobs.run("identification", lambda report: _identify(body, report))
+    if view["status"] == "failed":
+        error = dict(view["error"])
+        return JSONResponse(error, status_code=int(error.pop("status")))
+    return view["result"]
 
 
 @router.post(
@@ -196,14 +207,14 @@ def identification_job(body: IdentificationRequest, jobs: JobsDep) -> JSONRespon
     """``POST /api/identification`` as a background job (:mod:`app.jobs`): answers 202 with
     the job's id; ``GET /api/identification/jobs/{id}`` gives its status, progress and
     stage, and, once done, the same body as the synchronous route (``result``) or the error
-    (``error``: ``status`` 422 with ``detail`` naming the field, or 500)."""
+    (``error``: the status and body the request would answer, :func:`app.errors.error_body`)."""
     _plant(body)  # the plant's 422s before queueing
 
     def work(report: Report) -> Any:
         return _identify(body, report).model_dump(mode="json")
 
     view = _job_view(jobs.submit("identification", work))
-    return JSONResponse(view, status_code=202, headers={"Location": view["urls"]["self"]})
+    return accepted(view)
 
 
 @router.get("/identification/jobs/{job_id}", responses={200: {"model": IdentificationJob}})
@@ -211,7 +222,8 @@ def identification_job_status(
     job_id: Annotated[str, Path(max_length=64)], jobs: JobsDep
 ) -> dict[str, Any]:
     """A job's status (``queued``, ``running``, ``done``, ``failed``), progress in [0, 1],
-    stage (``design``, ``experiment``, ``identify``, ``validate``) and, when finished, its
+    stage (``starting``, ``design``, ``experiment``, ``identify``, ``validate``) and, when
+    finished, its
     ``result`` or ``error``."""
     return _job_view(jobs.get(job_id))
 

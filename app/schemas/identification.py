@@ -36,30 +36,43 @@ _Constants = Annotated[
 ]
 
 
-MAX_DESIGN_COST = 10_000  # (iterations + draws) x samples x harmonics: ~2 s of one worker
+#: Most cost units of a design (:meth:`ExcitationSpec.cost`). Measured (CPU time of one worker,
+#: load ~7 on 2 cores): a unit (one regressor sample of one harmonic in one SLSQP iteration or
+#: draw) ~2.5 ms, so the bound is ~25 s of CPU; a random draw with its collision check at
+#: 500 configurations (and redraws) 0.04-0.07 s, i.e. 15-30 units, counted as DRAW_COST.
+MAX_DESIGN_COST = 10_000
+DRAW_COST = 30
 
 
 class ExcitationSpec(Model):
     """The Fourier excitation (``ur5core.identification.excitation``). The optimization is
     the expensive step: ``max_iterations = 0`` keeps the best random draw."""
 
-    harmonics: int = Field(3, ge=1, le=8, description="Fourier harmonics per joint")
+    harmonics: int = Field(3, ge=2, le=8, description="Fourier harmonics per joint (at rest "
+                           "at t = 0 leaves a single harmonic no motion)")  # fmt: skip
     period: float = Field(10.0, gt=0.5, le=60.0, description="base period = experiment length [s]")
     n_samples: int = Field(40, ge=10, le=200, description="samples per period of the design")
     max_iterations: int = Field(60, ge=0, le=100, description="SLSQP iterations")
     n_random: int = Field(5, ge=1, le=20, description="random draws (start and comparison)")
-    seed: int = Field(0, ge=0, le=2**31 - 1, description="seeds the design")
+    seed: int = Field(1, ge=0, le=2**31 - 1, description="seeds the design (the library's "
+                      "default, the seed of the documented figures)")  # fmt: skip
+
+    @property
+    def cost(self) -> int:
+        """Cost units of the design: each SLSQP iteration and each of the ``n_random`` starting
+        draws evaluates the stacked regressor on ``n_samples x harmonics``, and each of the
+        ``2 n_random`` draws (starts and comparison) checks its collisions (DRAW_COST)."""
+        regressor = (self.max_iterations + self.n_random) * self.n_samples * self.harmonics
+        return regressor + 2 * self.n_random * DRAW_COST
 
     @model_validator(mode="after")
     def _bounded(self) -> ExcitationSpec:
-        # Each random draw and each SLSQP iteration evaluates the stacked regressor on
-        # n_samples x harmonics: (iterations + draws) x samples x harmonics of 40,000 took
-        # ~9 s of one worker; the request is synchronous, so its cost is bounded here.
-        cost = (self.max_iterations + self.n_random) * self.n_samples * self.harmonics
-        if cost > MAX_DESIGN_COST:
+        # The request waits for the design (synchronous or a job): its cost is bounded here.
+        if self.cost > MAX_DESIGN_COST:
             raise ValueError(
-                f"(max_iterations + n_random) x n_samples x harmonics is {cost}, at most "
-                f"{MAX_DESIGN_COST}: use fewer iterations, samples or harmonics"
+                f"the design's cost, (max_iterations + n_random) x n_samples x harmonics + "
+                f"2 n_random x {DRAW_COST}, is {self.cost}, at most {MAX_DESIGN_COST}: use "
+                "fewer iterations, samples, harmonics or random draws"
             )
         return self
 
@@ -97,7 +110,8 @@ class IdentificationRequest(Model):
     method: Literal["ols", "wls"] = "wls"
     validate_on: Literal["second_trajectory", "none"] = Field(
         "second_trajectory",
-        description="predict the torque of another excitation (seed + 1, not optimized)",
+        description="predict the torque of another excitation (seed + 1, one random draw, "
+        "not optimized)",
     )
 
 
@@ -195,12 +209,16 @@ class IdentificationJob(BaseModel):
     kind: str = Field(description="identification")
     status: Literal["queued", "running", "done", "failed"]
     progress: float = Field(description="fraction done in [0, 1]")
-    stage: str = Field(description="queued, design, experiment, identify, validate, done, failed")
+    stage: str = Field(
+        description="queued, starting, design, experiment, identify, validate, done, failed"
+    )
     created: float = Field(description="Unix time [s]")
     started: float | None = None
     finished: float | None = None
     result: IdentificationResponse | None = Field(None, description="once done")
     error: dict[str, object] | None = Field(
-        None, description="once failed: {status: 422 | 500, detail}"
+        None,
+        description="once failed: {status, detail} as the request would answer (422 naming "
+        "the field; 503 when the server shut down first; 500 with only an error_id, logged)",
     )
     urls: dict[str, str]

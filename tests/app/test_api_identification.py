@@ -67,6 +67,8 @@ def test_noisy_experiment_estimates_within_their_sigma_and_validates_at_the_nois
     ("body", "loc"),
     [
         ({"excitation": {"harmonics": 0}}, ["body", "excitation", "harmonics"]),
+        # at rest at t = 0 leaves one harmonic no motion: a constant "excitation"
+        ({"excitation": {"harmonics": 1}}, ["body", "excitation", "harmonics"]),
         ({"excitation": {"period": -1.0}}, ["body", "excitation", "period"]),
         ({"method": "lsq"}, ["body", "method"]),
         ({"friction": {"viscous": [1.0, 2.0]}}, ["body", "friction", "viscous"]),
@@ -75,9 +77,14 @@ def test_noisy_experiment_estimates_within_their_sigma_and_validates_at_the_nois
         ({"noise": 0.1}, ["body", "noise"]),
         # no armature columns in the identified model: its errors would be wrong, not refused
         ({"plant": {"armature": [0.2] * 6}}, ["body", "plant", "armature"]),
-        # a synchronous request: the design's cost is bounded (25 x 200 x 8 took ~9 s)
+        # the design's cost is bounded: (5 + 20) x 200 x 8 = 40,000 regressor units
         (
             {"excitation": {"max_iterations": 5, "n_random": 20, "n_samples": 200, "harmonics": 8}},
+            ["body", "excitation"],
+        ),
+        # (5 + 20) x 200 x 2 = 10,000 regressor units, plus the 40 draws' collision checks
+        (
+            {"excitation": {"max_iterations": 5, "n_random": 20, "n_samples": 200, "harmonics": 2}},
             ["body", "excitation"],
         ),
     ],
@@ -117,3 +124,21 @@ def test_the_run_forms_joint_limits_option_is_accepted(client):
             "excitation": {"max_iterations": 0, "n_random": 1}}  # fmt: skip
     r = client.post("/api/identification", json=body)
     assert r.status_code == 200, r.text
+
+
+def test_the_validation_trajectory_is_one_random_draw(monkeypatch):
+    """The second trajectory is used alone: one draw, not n_random draws and a comparison."""
+    from app.api import identification as api
+    from app.schemas.identification import IdentificationRequest
+    from ur5core import identification as idn
+
+    calls, real = [], idn.excitation
+
+    def spy(*args, **kwargs):
+        calls.append((kwargs["n_random"], kwargs["max_iterations"]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(idn, "excitation", spy)
+    body = IdentificationRequest(excitation=FAST, measurement=None)
+    api._identify(body)
+    assert calls == [(FAST["n_random"], FAST["max_iterations"]), (1, 0)]
