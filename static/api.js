@@ -137,7 +137,8 @@ export const identification = (body) => post("/api/identification", body, "Ident
 
 /** POST /api/identification/jobs: the same as a background job → {id, status, progress,
  * stage, urls: {self}}; GET urls.self until status is "done" ({result}: the body of
- * POST /api/identification) or "failed" ({error: {status: 422 | 500, detail}}). */
+ * POST /api/identification) or "failed" ({error: {status, detail, error_id?}}: what the
+ * request would answer, e.g. 422 naming fields, 503 at shutdown, 500 with an error_id). */
 export const identificationJob = (body) => post("/api/identification/jobs", body, "Queueing the identification");
 export const identificationJobStatus = (url) => get(url, "Following the identification");
 
@@ -150,13 +151,14 @@ export async function runIdentificationJob(body, onProgress, every = 250) {
     onProgress(job.progress, job.stage);
     if (job.status === "done") return job.result;
     if (job.status === "failed") {
-      const { status, detail } = job.error;
+      const { status, detail, error_id: errorId } = job.error;
       if (Array.isArray(detail)) {
         const fields = detail.map((d) => ({ path: describeLoc(d.loc), msg: d.msg }));
         const lines = fields.map((f) => (f.path.length ? `${f.path.join(".")}: ${f.msg}` : f.msg));
         throw new ApiError(`Identifying was refused (${status}): ${lines.join("; ")}`, status, fields);
       }
-      throw new ApiError(`Identifying failed (${status}): ${detail}`, status);
+      const quote = errorId ? ` (error id ${errorId})` : "";
+      throw new ApiError(`Identifying failed (${status}): ${detail}${quote}`, status);
     }
     await new Promise((resolve) => setTimeout(resolve, every));
     job = await identificationJobStatus(job.urls.self);
