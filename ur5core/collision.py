@@ -47,7 +47,6 @@ closer than ``margin``) are computed on the hulls, see :mod:`ur5core._collision_
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -221,7 +220,7 @@ class Environment:
         }
 
 
-@dataclass(frozen=True, eq=False)  # arrays: compare fields, not results
+@dataclass(frozen=True, eq=False)  # arrays: __eq__ below compares them element-wise
 class Collision:
     """Collision state of configurations ``q`` (..., 6) in an environment.
 
@@ -238,6 +237,13 @@ class Collision:
             at least that elsewhere [m].
         distances: (..., P) signed distance of every checked pair [m], computed on first
             access (the pairs ``bounds`` only bounds cost one coal call each).
+
+    Two results are equal when they are of the same check: the same kinematic geometry,
+    environment, margin and configurations (batch shape included). Not their values: the
+    same check repeated agrees to about 1e-11 m (GJK's tolerance, see the module docstring),
+    not bit for bit. What ``distances`` is completed from (the geometry, a copy of the
+    configurations, which pairs ``bounds`` holds exactly) is kept as plain fields, so that a
+    result pickles; its checker is looked up again (or rebuilt) on first access.
     """
 
     colliding: NDArray[np.bool_]
@@ -247,12 +253,30 @@ class Collision:
     pair_names: tuple[tuple[str, str], ...]
     margin: float
     bounds: NDArray[np.float64]
-    _complete: Callable[[], NDArray[np.float64]] = field(repr=False)
+    _params: UR5Params = field(repr=False, compare=False)
+    _environment: Environment = field(repr=False, compare=False)
+    _q: NDArray[np.float64] = field(repr=False, compare=False)  # (N, 6), owned (a copy)
+    _exact: NDArray[np.bool_] = field(repr=False, compare=False)  # (N, P)
+
+    __hash__ = None  # type: ignore[assignment]  # equal by value, and arrays are mutable
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Collision):
+            return NotImplemented
+        return (
+            self.margin == other.margin
+            and self.bounds.shape == other.bounds.shape
+            and self._environment == other._environment
+            and _geometry(self._params) == _geometry(other._params)
+            and np.array_equal(self._q, other._q)
+        )
 
     @cached_property
     def distances(self) -> NDArray[np.float64]:
         """Signed distance of every checked pair (..., P) [m]."""
-        return self._complete()
+        checker = _checker(self._params, self._environment)
+        values = self.bounds.reshape(-1, len(self.pair_names))
+        return checker.complete(self._q, values, self._exact).reshape(self.bounds.shape)
 
     @cached_property
     def pairs(self) -> Any:
@@ -371,7 +395,7 @@ def collision(
         raise InvalidParameterError(f"margin must be a finite number [m], got {margin!r}")
     checker = _checker(params, environment)
     batch = q.shape[:-1]
-    Q = q.reshape(-1, 6)
+    Q = np.array(q.reshape(-1, 6))  # a copy: the caller may reuse q before ``distances``
     values, exact, closest, dmin, witness = checker.run(Q, margin)
     P = len(checker.pair_names)
     return Collision(
@@ -382,5 +406,8 @@ def collision(
         pair_names=checker.pair_names,
         margin=margin,
         bounds=values.reshape(batch + (P,)),
-        _complete=lambda: checker.complete(Q, values, exact).reshape(batch + (P,)),
+        _params=params,
+        _environment=environment,
+        _q=Q,
+        _exact=exact,
     )

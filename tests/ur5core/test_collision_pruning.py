@@ -9,6 +9,8 @@ bookkeeping.
 
 from __future__ import annotations
 
+import pickle
+
 import coal
 import numpy as np
 import pytest
@@ -100,6 +102,39 @@ def test_pruning_skips_most_pairs(params, configurations) -> None:
     computed = np.isclose(c.bounds, c.distances, rtol=0, atol=1e-12)
     links_and_boxes = [m for m, (_, b) in enumerate(c.pair_names) if b != FLOOR]
     assert computed[:, links_and_boxes].sum(axis=1).mean() < 0.3 * len(links_and_boxes)
+
+
+def test_distances_are_of_the_configurations_checked_even_if_the_caller_reuses_its_array(
+    params, configurations
+) -> None:
+    """``distances`` is computed on first access, from the configurations of the call."""
+    env = ENVIRONMENTS["lowered floor, tilted crate"]
+    Q = configurations[:50].copy()
+    names, D = all_pairs(params, Q, env)
+    c = col.collision(params, Q, env)
+    Q += 0.7  # the caller moves on to other configurations before reading distances
+    np.testing.assert_allclose(c.distances, D, rtol=0, atol=1e-9)
+
+
+def test_a_result_pickles_and_equals_an_identical_check(params, configurations) -> None:
+    env = ENVIRONMENTS["lowered floor, tilted crate"]
+    Q = configurations[:50]
+    names, D = all_pairs(params, Q, env)
+    c = col.collision(params, Q, env, margin=0.005)
+    # the same check, by another parameter object and another array: equal
+    same = col.collision(ur5core.UR5Params(), Q.copy(), env, margin=0.005)
+    assert c == same and not c != same
+    np.testing.assert_allclose(same.min_distance, c.min_distance, rtol=0, atol=1e-11)
+    assert c != col.collision(params, Q[::-1], env, margin=0.005)
+    assert c != col.collision(params, Q, env, margin=0.01)
+    assert c != col.collision(params, Q, ENVIRONMENTS["default"], margin=0.005)
+    assert c != col.collision(params, Q.reshape(5, 10, 6), env, margin=0.005)
+    assert c != col.collision(params.replace(a=params.a * 1.1), Q, env, margin=0.005)
+    copy = pickle.loads(pickle.dumps(c))  # before distances are computed: still lazy
+    assert copy == c and list(copy.pair_names) == names
+    np.testing.assert_array_equal(copy.min_distance, c.min_distance)
+    np.testing.assert_allclose(copy.distances, D, rtol=0, atol=1e-9)
+    assert copy.pairs == c.pairs
 
 
 def test_capsules_contain_every_hull_vertex() -> None:
