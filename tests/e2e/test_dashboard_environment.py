@@ -116,3 +116,53 @@ def test_a_box_flags_the_branches_it_meets_and_goes_with_the_run(live_server, pa
     assert "floor at z = 0 m" in shown
     assert "box1: 0.12 × 0.12 × 0.12 m at (0.45, 0.1, 0.12)" in shown
     screenshot(page, "environment-run-box")
+
+
+def test_a_stored_runs_environment_comes_back_whole_when_launched_again(live_server, page) -> None:
+    """A run made over the API with a lowered floor and a turned box 6 m out (beyond what
+    the editor once allowed), opened from the history and launched again: the new run is
+    checked against the same environment (Environment.to_dict of both compared)."""
+    crate = {
+        "name": "crate",
+        "size": [0.3, 0.2, 0.4],
+        "center": [6.0, -0.4, 0.25],
+        "quaternion_wxyz": [0.9, 0.3, -0.2, 0.1],  # not normalised: the API normalises it
+    }
+    body = {"controller": "pd_gravity", "duration": 1.0, "output_rate": 50.0}
+    body["environment"] = {"floor_z": -0.1, "boxes": [crate, {**crate, "name": "flat"}]}
+    body["environment"]["boxes"][1].pop("quaternion_wxyz")
+    r = httpx.post(f"{live_server.url}/api/runs", json=body, timeout=30)
+    assert r.status_code == 202, r.text
+    first = r.json()["id"]
+    original = httpx.get(f"{live_server.url}/api/runs/{first}", timeout=10).json()
+    stored = original["config"]["environment"]
+    assert stored["floor_z"] == -0.1 and stored["boxes"][0]["quaternion_wxyz"][0] != 1.0
+
+    page.set_default_timeout(60_000)  # a shared machine
+    page.goto(f"{live_server.url}/#runs", timeout=90_000)
+    page.wait_for_selector("body[data-ready=true]", timeout=60_000)
+    page.get_by_role("button", name=f"Open run {first}").click()
+    page.click("#tab-control")
+    page.click("#run-env-details > summary")
+    summary = page.locator("#run-env-details .env-summary").inner_text()
+    assert "floor at z = -0.1 m" in summary and "2 boxes (crate, flat)" in summary
+    floor = page.locator('#run-env [data-field="env-floor-z"] input')
+    assert float(floor.input_value()) == -0.1
+    rotation = page.locator('#run-env [data-box="crate"] [data-env="rotation"]').inner_text()
+    assert "read-only" in rotation and "0.923381" in rotation
+    assert page.locator('#run-env [data-box="flat"] [data-env="rotation"]').count() == 0
+    # An edit reads every field of the editor: 6 m is within the API's bounds, so valid.
+    floor.fill("-0.1")
+    page.locator('#run-env [data-box="crate"] [data-field$="-center"] input').first.fill("6")
+    assert page.locator('#run-env [aria-invalid="true"]').count() == 0
+    assert "invalid" not in page.locator("#run-env-details .env-summary").inner_text()
+    screenshot(page, "environment-stored-run")
+    page.click("#launch")
+    page.wait_for_function(
+        f"() => {{ const b = document.querySelector('#live-body');"
+        f" return b && b.dataset.run && b.dataset.run !== '{first}'; }}"
+    )
+    again = page.locator("#live-body").get_attribute("data-run")
+    page.wait_for_selector(f'#live-body[data-state="final"][data-run="{again}"]', timeout=90_000)
+    info = httpx.get(f"{live_server.url}/api/runs/{again}", timeout=10).json()
+    assert info["config"]["environment"] == stored

@@ -29,3 +29,20 @@ test("a stored run's environment is taken as it is, and given back the same", ()
   setEnvironment({ floor_z: 0, boxes: [] });
   assert.equal(isDefaultEnvironment(), true);
 });
+
+test("a stored run's floor height, rotated boxes and far boxes come back as they were", () => {
+  // What Environment.to_dict stores: every box with its quaternion, the floor at floor_z.
+  const crate = { name: "crate", size: [0.3, 0.2, 0.4], center: [6, -0.4, 0.25], quaternion_wxyz: [0.9233805168766387, 0.3077935056255462, -0.20519567041703082, 0.10259783520851541] };
+  const stored = { floor_z: -0.1, boxes: [crate, { ...BOX, quaternion_wxyz: [1, 0, 0, 0] }] };
+  setEnvironment(stored);
+  assert.deepEqual(environmentBody(), { floor_z: -0.1, boxes: [crate, BOX] }); // identity: the API's default
+  assert.equal(isDefaultEnvironment(), false);
+  assert.match(environmentDetail(environmentBody()), /^floor at z = -0\.1 m; crate: .* turned by the quaternion \(0\.923381, 0\.307794, -0\.205196, 0\.102598\); table: 0\.8 × 0\.6 × 0\.05 m at \(0\.5, 0, 0\.3\)$/);
+  setEnvironment({ floor_z: 0.25, boxes: [] });
+  assert.deepEqual(environmentBody(), { floor_z: 0.25, boxes: [] });
+  assert.equal(isDefaultEnvironment(), false, "a raised floor is not the server's default");
+  assert.equal(environmentText(), "the floor at z = 0.25 m");
+  setEnvironment({ floor_z: null, boxes: [] });
+  assert.deepEqual(environmentBody(), { floor_z: null, boxes: [] });
+  setEnvironment({ floor_z: 0, boxes: [] });
+});
