@@ -5,6 +5,7 @@ import { $, el, showFailure } from "../dom.js";
 import { collisionState, fmtNum, ikFamilies } from "../format.js";
 import { environmentBody, environmentText, onEnvironmentChange } from "./environment.js";
 import { makeField, readFields } from "../forms.js";
+import { STALE, newestOnly } from "../newest.js";
 import { notify, reportError } from "../notices.js";
 
 const DEG = Math.PI / 180;
@@ -15,6 +16,9 @@ let posFields = [];
 let quatFields = [];
 let lastFk = null; // the FK answer with its q [rad]
 let lastIk = null;
+// Two IK requests can be in flight (a second solve, an environment edit, before the first is
+// answered): the older answer may arrive last, and must not replace the newer one.
+const solveNewest = newestOnly(ik);
 
 const unit = () => ($("#unit-rad").checked ? "rad" : "deg");
 const toRad = (v) => (unit() === "deg" ? v * DEG : v);
@@ -129,7 +133,8 @@ async function solveIk() {
     box.textContent = "The quaternion must not be zero.";
     quatFields[0].showError("The quaternion is zero.");
     quatFields[0].focus();
-    // The previous pose's solutions are not this pose's.
+    // The previous pose's solutions are not this pose's (nor those of one still in flight).
+    solveNewest.cancel();
     lastIk = null;
     $("#ik-result").textContent = "";
     return;
@@ -140,6 +145,7 @@ async function solveIk() {
     box.hidden = false;
     box.textContent = "Fix the highlighted box fields of the environment first.";
     $("#ik-env-details").open = true;
+    solveNewest.cancel();
     lastIk = null; // the solutions shown were checked against another environment
     $("#ik-result").textContent = "";
     return;
@@ -147,7 +153,9 @@ async function solveIk() {
   const body = { position, quaternion_wxyz: quaternion.map((v) => v / nrm), collision_free: freeOnly, environment };
   if (lastFk) body.q_ref = lastFk.q;
   try {
-    lastIk = { ...(await ik(body)), environment };
+    const answer = await solveNewest(body);
+    if (answer === STALE) return; // a newer request was made since: its answer counts
+    lastIk = { ...answer, environment };
     renderIk(lastIk);
   } catch (err) {
     lastIk = null;
