@@ -4,11 +4,13 @@ Where the built site is: ``UR5_GUIDE_DIR``, by default the checkout's ``site/`` 
 ``/app/site``, built in its builder stage). The folder is looked up on every request, so a site
 built while the service runs appears without a restart. While it holds no ``index.html``,
 every ``/guide/`` path answers 404 with a page that says how to build it (``make docs``), not a
-500 and not a bare "Not Found".
+500 and not a bare "Not Found". The page does not show the folder (a server's paths are not a
+client's business): the server's log names it, once per process until the site appears.
 """
 
 from __future__ import annotations
 
+import logging
 from html import escape
 from pathlib import Path
 from typing import Any
@@ -22,16 +24,19 @@ GUIDE_URL = "/guide"
 #: The checkout's ``site/`` (mkdocs.yml's ``site_dir``), beside ``app/``.
 DEFAULT_GUIDE_DIR = Path(__file__).resolve().parent.parent / "site"
 
+log = logging.getLogger("ur5studio.guide")
 
-def not_built_page(directory: Path, root_path: str = "") -> str:
-    """The page ``/guide/`` answers while ``directory`` holds no built site (``root_path``: the
-    prefix of a proxy, for the link to ``/docs``)."""
+
+def not_built_page(root_path: str = "") -> str:
+    """The page ``/guide/`` answers while no built site is found (``root_path``: the prefix of
+    a proxy, for the link to ``/docs``)."""
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>UR5 Studio - guide not built</title></head>
 <body style="font-family: sans-serif; max-width: 44em; margin: 3em auto; line-height: 1.5">
 <h1>The guide is not built</h1>
 <p>The documentation site is served here once it is built, and no built site was found in
-<code>{escape(str(directory))}</code> (the setting <code>UR5_GUIDE_DIR</code>).</p>
+the folder the server looks in (the setting <code>UR5_GUIDE_DIR</code>; the server's log
+names it).</p>
 <p>Build it from the checkout with</p>
 <pre>make docs</pre>
 <p>(or <code>pip install -e ".[docs]"</code> and <code>mkdocs build</code>), which writes
@@ -47,6 +52,7 @@ class GuideFiles:
     def __init__(self, directory: Path) -> None:
         self.directory = Path(directory)
         self._files: StaticFiles | None = None
+        self._logged = False  # whether the log has said where no site was found
 
     def built(self) -> bool:
         """Whether the folder holds a built site (its ``index.html``)."""
@@ -54,8 +60,11 @@ class GuideFiles:
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
         if scope["type"] == "http" and not self.built():
+            if not self._logged:
+                self._logged = True
+                log.warning("/guide/: no built site in %s (make docs builds it)", self.directory)
             response = HTMLResponse(
-                not_built_page(self.directory, scope.get("root_path", "")),
+                not_built_page(scope.get("root_path", "")),
                 status_code=404,
                 headers={"Cache-Control": "no-store"},
             )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import anyio
@@ -15,15 +16,19 @@ def _client(tmp_path: Path, guide_dir: Path) -> TestClient:
     return TestClient(create_app(make_settings(tmp_path, guide_dir=guide_dir)))
 
 
-def test_not_built_answers_404_with_how_to_build_it(tmp_path: Path) -> None:
+def test_not_built_answers_404_with_how_to_build_it(tmp_path: Path, caplog) -> None:
     missing = tmp_path / "no-site"
-    with _client(tmp_path, missing) as client:
+    with caplog.at_level(logging.WARNING, "ur5studio.guide"), _client(tmp_path, missing) as client:
         for path in ("/guide/", "/guide/kinematics.html", "/guide/search/search_index.js"):
             r = client.get(path)
             assert r.status_code == 404, path
             assert r.headers["content-type"].startswith("text/html")
-            assert "make docs" in r.text and str(missing) in r.text
+            assert "make docs" in r.text
+            # the server's folder is for its log, not for any client
+            assert str(tmp_path) not in r.text and "no-site" not in r.text
             assert r.headers["cache-control"] == "no-store"
+        logged = [m for m in caplog.messages if str(missing) in m]
+        assert len(logged) == 1, caplog.messages  # said once, not on every request
         assert client.head("/guide/").status_code == 404
         assert client.get("/docs").status_code == 200  # the OpenAPI docs do not need it
 
