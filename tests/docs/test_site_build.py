@@ -37,19 +37,26 @@ EXTERNAL_LOAD = re.compile(
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("site") / "site"
-    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    done = subprocess.run(
-        [str(MKDOCS), "build", "--strict", "--site-dir", str(out)],
-        cwd=ROOT,
-        env=env,
+def mkdocs_build(
+    cwd: Path, env: dict[str, str], timeout: float, *args: str
+) -> subprocess.CompletedProcess[str]:
+    """``mkdocs build --strict *args`` in ``cwd``, its output captured; the exit status is
+    the caller's to check (a test expects it to fail)."""
+    return subprocess.run(
+        [str(MKDOCS), "build", "--strict", *args],
+        cwd=cwd,
+        env={**env, "NO_MKDOCS_2_WARNING": "1"},
         capture_output=True,
         text=True,
         check=False,
-        timeout=1500,
+        timeout=timeout,
     )
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("site") / "site"
+    done = mkdocs_build(ROOT, dict(os.environ), 1500, "--site-dir", str(out))
     assert done.returncode == 0, f"mkdocs build --strict failed:\n{done.stdout}\n{done.stderr}"
     return out
 
@@ -179,7 +186,6 @@ def test_a_notebook_cell_that_raises_fails_the_build(tmp_path: Path) -> None:
     from mkdocs.utils.yaml import yaml_load
 
     env = {k: v for k, v in os.environ.items() if k != "UR5_DOCS_EXECUTE"}
-    env["NO_MKDOCS_2_WARNING"] = "1"
     with (ROOT / "mkdocs.yml").open(encoding="utf-8") as f:
         plugins = yaml_load(f)["plugins"]
     (jupyter,) = [
@@ -209,14 +215,6 @@ def test_a_notebook_cell_that_raises_fails_the_build(tmp_path: Path) -> None:
     (tmp_path / "docs" / "broken.ipynb").write_text(json.dumps(notebook), encoding="utf-8")
     config = {"site_name": "t", "plugins": [{"mkdocs-jupyter": jupyter}]}
     (tmp_path / "mkdocs.yml").write_text(yaml.safe_dump(config), encoding="utf-8")
-    done = subprocess.run(
-        [str(MKDOCS), "build", "--strict"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=600,
-    )
+    done = mkdocs_build(tmp_path, env, 600)
     assert done.returncode != 0
     assert "ZeroDivisionError" in done.stdout + done.stderr
