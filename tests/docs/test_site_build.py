@@ -19,6 +19,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
 
 from tests.e2e.conftest import console_errors, screenshot
 from tests.serving import Served, serve
@@ -153,10 +154,22 @@ def test_search_and_figures_work_with_no_internet(served: Served, site: Path, br
     try:
         page.goto(served.url + "/guide/", wait_until="networkidle")
         page.locator("label.md-search__icon, .md-search__input").first.click()
-        page.locator("input.md-search__input").fill("branches")
-        page.wait_for_function(
-            "document.querySelectorAll('.md-search-result__item').length > 0", timeout=30_000
-        )
+        # Typed as a user types it. A query typed before the worker has loaded the index is
+        # not searched again once it has (Material's behaviour): type it again until then.
+        box = page.locator("input.md-search__input")
+        for _ in range(10):
+            box.fill("")
+            box.press_sequentially("branches", delay=30)
+            try:
+                page.wait_for_function(
+                    "document.querySelectorAll('.md-search-result__item').length > 0",
+                    timeout=3_000,
+                )
+                break
+            except PlaywrightTimeoutError:
+                continue
+        else:
+            raise AssertionError("the guide's search found nothing for 'branches' in 30 s")
         meta = page.locator(".md-search-result__meta").inner_text()
         assert re.fullmatch(r"\d+ matching documents?", meta.strip()), meta
         screenshot(page, "guide-search")
