@@ -55,6 +55,7 @@ COPY ur5core /app/ur5core
 COPY app /app/app
 COPY static /app/static
 COPY --from=guide /src/site /app/site
+COPY docker/dask.yaml /etc/dask/ur5studio.yaml
 RUN python -m pip install --no-cache-dir --no-deps /app \
     && groupadd --system --gid 10001 ur5 \
     && useradd --system --uid 10001 --gid 10001 --home-dir /data --shell /usr/sbin/nologin ur5 \

@@ -5,7 +5,10 @@ a fixed shape (worker processes speaking its messages, samples streamed, a SQLit
 an identification is one function call whose result is a response body. The table keeps
 what runs promise a client: a bounded queue (``queue_size`` waiting jobs, beyond it a 429
 with ``Retry-After``), a status the client polls (``queued -> running -> done | failed``),
-and a progress fraction the job reports as it goes (``report(fraction, stage)``).
+and a progress fraction the job reports as it goes (``report(fraction, stage)``), and
+cancel (:meth:`JobTable.cancel`: a queued job ends at once, a running one at its next
+``report``, or, past its last report, when it returns, its result dropped; either ends
+``cancelled``).
 
 Jobs execute one at a time (``workers`` threads, default 1) in this process: the work is
 numpy, scipy and Pinocchio, which release the interpreter in their kernels, so the event
@@ -14,8 +17,9 @@ forgotten, a 404) and are lost on restart: a result is a response, not a record.
 
 A failed job's ``error`` is ``{"status", "detail"[, "error_id"]}`` as
 :func:`app.errors.error_body` answers the same exception on a request (a ``UR5Error`` a
-422, an unexpected exception a logged 500 with only an ``error_id``). :meth:`JobTable.run`
-is the synchronous form (submit and wait), so a synchronous route shares the queue bound.
+422, an unexpected exception a logged 500 with only an ``error_id``). :meth:`JobTable.submit`
+then :meth:`JobTable.wait` is the synchronous form, so a synchronous route shares the queue
+bound (and cancels its job when its client goes away).
 On :meth:`JobTable.shutdown` the queued jobs are dropped and a running job's next
 ``report`` raises :class:`JobCancelled`, so it stops within one progress step instead of
 holding the process past a container's stop grace period.
@@ -32,7 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import NotFoundError, QueueFullError, error_body
+from .errors import ConflictError, NotFoundError, QueueFullError, error_body
 
 __all__ = ["Job", "JobCancelled", "JobTable", "Report"]
 
@@ -44,7 +48,7 @@ Report = Callable[[float, str], None]
 
 
 class JobCancelled(Exception):  # noqa: N818 (a signal, not an error of the job)
-    """Raised by ``report`` once the table shuts down: the job stops there."""
+    """Raised by ``report`` once the table shuts down or the job is cancelled: it stops there."""
 
 
 @dataclass
@@ -61,6 +65,7 @@ class Job:
     finished: float | None = None
     result: Any = None
     error: Any = None
+    cancel_requested: bool = False
     ended: threading.Event = field(default_factory=threading.Event, repr=False)
 
     def view(self) -> dict[str, Any]:
@@ -81,19 +86,30 @@ class JobTable:
         self._durations: list[float] = []
         self._closing = False
 
-    def submit(self, kind: str, fn: Callable[[Report], Any]) -> dict[str, Any]:
-        """Queue ``fn``; a 429 (:class:`QueueFullError`) when ``queue_size`` already wait."""
-        return self._submit(kind, fn)[1]
-
-    def run(self, kind: str, fn: Callable[[Report], Any]) -> dict[str, Any]:
-        """Queue ``fn`` like :meth:`submit` and wait for it: its final view."""
-        job = self._submit(kind, fn)[0]
-        job.ended.wait()
+    def wait(self, job_id: str, timeout: float | None = None) -> bool:
+        """Wait up to ``timeout`` seconds for the job to end; whether it has."""
         with self._lock:
+            job = self._jobs.get(job_id)
+        return True if job is None else job.ended.wait(timeout)
+
+    def cancel(self, job_id: str) -> dict[str, Any]:
+        """Cancel a queued job (it ends now) or a running one (it ends at its next report);
+        a 404 for an unknown id, a 409 (:class:`ConflictError`) for a finished job."""
+        with self._lock:
+            job = self._jobs.get(job_id)
+            if job is None:
+                raise self._unknown(job_id)
+            if job.status not in ("queued", "running"):
+                raise ConflictError(f"identification job {job_id!r} has already finished "
+                                    f"({job.status})")  # fmt: skip
+            job.cancel_requested = True
+            if job.status == "queued":  # ended here: its worker, when it comes, returns
+                self._finish(job, "cancelled")
             return job.view()
 
-    def _submit(self, kind: str, fn: Callable[[Report], Any]) -> tuple[Job, dict[str, Any]]:
-        """The job and its view as queued (before a worker can start it)."""
+    def submit(self, kind: str, fn: Callable[[Report], Any]) -> dict[str, Any]:
+        """Queue ``fn``: its view as queued (before a worker can start it); a 429
+        (:class:`QueueFullError`) when ``queue_size`` already wait."""
         with self._lock:
             pending = sum(j.status in ("queued", "running") for j in self._jobs.values())
             waiting = max(0, pending - self.workers)
@@ -108,15 +124,24 @@ class JobTable:
             self._forget_old()
             view = job.view()
         self._pool.submit(self._run, job, fn)
-        return job, view
+        return view
 
     def get(self, job_id: str) -> dict[str, Any]:
         with self._lock:
             job = self._jobs.get(job_id)
             if job is None:
-                raise NotFoundError(f"no identification job {job_id!r} (kept: the newest "
-                                    f"{self.keep} finished)")  # fmt: skip
+                raise self._unknown(job_id)
             return job.view()
+
+    def views(self) -> list[dict[str, Any]]:
+        """Every job the table keeps (queued, running and the newest finished), newest first,
+        without their results (:meth:`get` has them)."""
+        with self._lock:
+            return [{**job.view(), "result": None} for job in reversed(self._jobs.values())]
+
+    def _unknown(self, job_id: str) -> NotFoundError:
+        return NotFoundError(f"no identification job {job_id!r} (kept: the newest "
+                             f"{self.keep} finished)")  # fmt: skip
 
     def shutdown(self, wait: float = SHUTDOWN_WAIT) -> None:
         """Drop the queued jobs, make the running ones' next report raise
@@ -126,21 +151,22 @@ class JobTable:
             queued = [j for j in self._jobs.values() if j.status == "queued"]
             running = [j for j in self._jobs.values() if j.status == "running"]
         self._pool.shutdown(wait=False, cancel_futures=True)
-        for job in queued:
-            self._end(job, "failed", error=_CANCELLED)
+        with self._lock:
+            for job in queued:
+                self._finish(job, "failed", error=_CANCELLED)
         end = time.monotonic() + wait
         for job in running:
             job.ended.wait(max(0.0, end - time.monotonic()))
 
     def _run(self, job: Job, fn: Callable[[Report], Any]) -> None:
         with self._lock:
-            if job.status != "queued":  # dropped by shutdown meanwhile
+            if job.status != "queued":  # dropped by shutdown or cancelled meanwhile
                 return
             job.status, job.stage, job.started = "running", "starting", time.time()
 
         def report(fraction: float, stage: str) -> None:
             with self._lock:
-                if self._closing:
+                if self._closing or job.cancel_requested:
                     raise JobCancelled(job.id)
                 job.progress = min(1.0, max(job.progress, float(fraction)))
                 job.stage = stage
@@ -148,20 +174,30 @@ class JobTable:
         try:
             result = fn(report)
         except JobCancelled:
-            self._end(job, "failed", error=_CANCELLED)
+            self._end(job, "cancelled")
         except Exception as exc:  # noqa: BLE001 (answered like the same request's error)
             status, body, _headers = error_body(exc, f"{job.kind} job {job.id}")
             self._end(job, "failed", error={"status": status, **body})
-        else:
+        else:  # a cancel after the job's last report still wins: its result is dropped
             self._end(job, "done", result=result)
 
     def _end(self, job: Job, status: str, *, result: Any = None, error: Any = None) -> None:
         with self._lock:
-            job.status, job.result, job.error, job.finished = status, result, error, time.time()
-            job.stage = status
-            if status == "done":
-                job.progress = 1.0
-            if job.started is not None:
+            if job.cancel_requested and status != "failed":
+                status, result = "cancelled", None
+            if self._closing and status == "cancelled":
+                status, error = "failed", _CANCELLED
+            self._finish(job, status, result=result, error=error)
+
+    def _finish(self, job: Job, status: str, *, result: Any = None, error: Any = None) -> None:
+        """End ``job`` (called under the lock); a job ends once (cancel vs shutdown)."""
+        if job.finished is not None:
+            return
+        job.status, job.result, job.error, job.finished = status, result, error, time.time()
+        job.stage = status
+        if status == "done":
+            job.progress = 1.0
+            if job.started is not None:  # Retry-After learns from whole jobs only
                 self._durations = [*self._durations[-9:], job.finished - job.started]
         job.ended.set()
 
@@ -178,9 +214,12 @@ class JobTable:
         return max(1, round(min(left, default=mean)))
 
     def _forget_old(self) -> None:
-        done = [k for k, j in self._jobs.items() if j.status in ("done", "failed")]
+        done = [k for k, j in self._jobs.items() if j.status in FINISHED]
         for k in done[: max(0, len(done) - self.keep)]:
             del self._jobs[k]
 
+
+#: The statuses of a job that has ended.
+FINISHED = ("done", "failed", "cancelled")
 
 _CANCELLED = {"status": 503, "detail": "the server shut down before the job finished"}

@@ -4,8 +4,9 @@ The reference ("coal direct") is what a Python user of coal would write: the sam
 hulls, floor half-space and boxes, placed by ``ur5core.kinematics.frames`` (computed once,
 outside the timing), one ``coal.distance`` call per pair at coal's default tolerance
 (1e-6). Ours is ``ur5core.collision`` (validation, forward kinematics, the capsule bounds of
-every pair, the exact hull distances, to 1e-10, of the pairs a bound does not rule out, the
-result object); the sanity check reads ``distances``, which computes every pair.
+every pair (one ``pin.computeDistances`` per configuration up to 48 at a time, numpy over
+the batch beyond), the exact hull distances, to 1e-10, of the pairs a bound does not rule
+out, the result object); the sanity check reads ``distances``, which computes every pair.
 
 Prints per-configuration times and ratios for:
   * one full check (14 link pairs + 6 floor pairs + 2 boxes x 7 links = 34 pairs), target

@@ -11,11 +11,16 @@ machine), with the median and the largest ratio over the scenarios. Each repeat 
 run and then the loop, and each keeps its best. Targets: every 10 s scenario at least
 50x faster than real time; wall/loop at most 20 on every scenario, at most 10 median.
 
-Run: ``.venv/bin/python benchmarks/simulation.py``
+``--method NAME`` runs every scenario with that solver (default: the simulator's default,
+``"auto"``); ``--method stepped`` with the previous default (solve_ivp's LSODA, its BDF for
+the tracking laws), to compare the two in one session.
+
+Run: ``.venv/bin/python benchmarks/simulation.py [--method NAME]``
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 
@@ -42,7 +47,18 @@ def bare_aba_loop(n: int, robot: ur5core.UR5) -> tuple[float, float]:
     return time.perf_counter() - t0, time.thread_time() - c0
 
 
+def method_for(sid: str, method: str) -> str:
+    """The solver of scenario ``sid`` under ``--method``."""
+    if method != "stepped":
+        return method
+    family = ur5core.controllers.describe(scenarios.get(sid).controller).family
+    return "BDF" if family == "tracking" else "LSODA"
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--method", default="auto", help="a SimOptions method, or 'stepped'")
+    method = parser.parse_args().method
     robot = ur5core.UR5()
     scenarios.run("4.1.2", duration=0.5)  # warm-up (imports, model build, ILC bound cache)
     scenarios.run("4.1.6", duration=0.5)
@@ -51,6 +67,7 @@ def main() -> None:
         f"{'steps':>6s} {'ABA':>6s} {'jac':>5s} {'aba loop [s]':>12s} {'wall/loop':>9s} "
         f"{'integ/loop':>10s} {'cpu/loop':>8s}"
     )
+    print(f"method: {method}")
     print(header)
     print("-" * len(header))
     total = 0.0
@@ -63,7 +80,7 @@ def main() -> None:
         run = None
         for _ in range(REPEATS):
             t0, c0 = time.perf_counter(), time.thread_time()
-            run = scenarios.run(sid)
+            run = scenarios.run(sid, method=method_for(sid, method))
             best = min(best, time.perf_counter() - t0)
             cpu = min(cpu, time.thread_time() - c0)
             integ = min(integ, float(run.info["wall_time"]))

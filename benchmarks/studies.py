@@ -19,6 +19,7 @@ Run: ``.venv/bin/python benchmarks/studies.py [--n 1000] [--clusters 2,1,externa
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import socket
 import subprocess
@@ -90,7 +91,9 @@ def loopback_cluster(workers: int) -> Iterator[str]:
         port = sock.getsockname()[1]
     dask = Path(sys.executable).parent / "dask"
     addr = f"tcp://127.0.0.1:{port}"
-    quiet: dict[str, Any] = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    # The image's Dask configuration (docker/dask.yaml), as the compose workers have it.
+    env = {**os.environ, "DASK_CONFIG": str(Path(__file__).resolve().parents[1] / "docker")}
+    quiet: dict[str, Any] = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
     common = ["--host", "127.0.0.1", "--no-dashboard"]
     procs = [subprocess.Popen([dask, "scheduler", "--port", str(port), *common], **quiet)]
     procs += [

@@ -141,15 +141,21 @@ export const identification = (body) => post("/api/identification", body, "Ident
  * request would answer, e.g. 422 naming fields, 503 at shutdown, 500 with an error_id). */
 export const identificationJob = (body) => post("/api/identification/jobs", body, "Queueing the identification");
 export const identificationJobStatus = (url) => get(url, "Following the identification");
+/** POST urls.self + "/cancel": a queued job ends now, a running one at its next progress step. */
+export const cancelIdentificationJob = (url) => post(`${url}/cancel`, undefined, "Cancelling the identification");
+
+/** Thrown by runIdentificationJob for a job that ended "cancelled" (not a failure). */
+export class JobCancelledError extends Error {}
 
 /** Queue an identification job and poll it every `every` ms, calling onProgress(fraction,
- * stage) on each answer; resolves with the result, throws an ApiError for a failed job (a
- * 422's fields named as for a refused request). */
+ * stage, job) on each answer; resolves with the result, throws an ApiError for a failed job (a
+ * 422's fields named as for a refused request) and a JobCancelledError for a cancelled one. */
 export async function runIdentificationJob(body, onProgress, every = 250) {
   let job = await identificationJob(body);
   for (;;) {
-    onProgress(job.progress, job.stage);
+    onProgress(job.progress, job.stage, job);
     if (job.status === "done") return job.result;
+    if (job.status === "cancelled") throw new JobCancelledError("The identification was cancelled.");
     if (job.status === "failed") {
       const { status, detail, error_id: errorId } = job.error;
       if (Array.isArray(detail)) {

@@ -24,28 +24,52 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import InvalidParameterError
+from .transforms import cross_columns as _cross
 
 __all__ = ["BatchRNEA"]
 
 F64 = NDArray[np.float64]
 
 
-def _cross(a: F64, b: F64) -> F64:
-    """Column-wise ``a x b`` of (3, N) arrays (``a`` may be a constant (3, 1))."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
 def _rz(x: F64, c: F64, s: F64, sign: float) -> F64:
     """``Rz(q) x`` (``sign`` 1) or ``Rz(q)^T x`` (-1) column-wise, ``c = cos q``, ``s = sin q``."""
     out = np.empty_like(x)
-    out[0] = c * x[0] - sign * s * x[1]
-    out[1] = sign * s * x[0] + c * x[1]
+    if sign > 0.0:
+        out[0] = c * x[0] - s * x[1]
+        out[1] = s * x[0] + c * x[1]
+    else:
+        out[0] = c * x[0] + s * x[1]
+        out[1] = c * x[1] - s * x[0]
     out[2] = x[2]
     return out
+
+
+def _cross_const(c: tuple[float, float, float], b: F64) -> F64 | None:
+    """``c x b`` for a constant ``c`` (3 floats) and ``b`` (3, N), the products with zero
+    components of ``c`` left out (the same values: ``0 * b_j - x`` is ``-x``); None for
+    ``c = 0``."""
+    if not any(c):
+        return None
+    out = np.empty(b.shape)
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        ci, cj = c[i], c[j]
+        if ci and cj:
+            out[k] = ci * b[j] - cj * b[i]
+        elif ci:
+            out[k] = ci * b[j]
+        elif cj:
+            out[k] = -cj * b[i]
+        else:
+            out[k] = 0.0
+    return out
+
+
+def _minus(a: F64, b: F64 | None) -> F64:
+    return a if b is None else a - b
+
+
+def _plus(a: F64, b: F64 | None) -> F64:
+    return a if b is None else a + b
 
 
 class BatchRNEA:
@@ -62,18 +86,23 @@ class BatchRNEA:
             raise InvalidParameterError("BatchRNEA needs a chain of revolute-z joints")
         if list(model.parents[1:]) != list(range(self.n)):
             raise InvalidParameterError("BatchRNEA needs a serial chain (joint i's parent i-1)")
-        self._R = [np.array(m.rotation) for m in model.jointPlacements[1:]]
-        self._p = [np.array(m.translation)[:, None] for m in model.jointPlacements[1:]]
+        # Rotations that are exactly I (None) and the zero components of the offsets and
+        # centres of mass are left out of the products: the same values, fewer operations.
+        self._R = [
+            None if np.array_equal(m.rotation, np.eye(3)) else np.array(m.rotation)
+            for m in model.jointPlacements[1:]
+        ]
+        self._p = [_floats3(m.translation) for m in model.jointPlacements[1:]]
         self._mass = [float(i.mass) for i in model.inertias[1:]]
-        self._com = [np.array(i.lever)[:, None] for i in model.inertias[1:]]
+        self._com = [_floats3(i.lever) for i in model.inertias[1:]]
         self._inertia = [np.array(i.inertia) for i in model.inertias[1:]]
         self._gravity = np.array(model.gravity.linear)
         self._armature = np.array(model.armature)
 
     def _inertia_times(self, i: int, v: F64, w: F64) -> tuple[F64, F64]:
         """(force, torque) (3, N) of link i's spatial inertia times the motion ``(v, w)``."""
-        f = self._mass[i] * (v - _cross(self._com[i], w))
-        return f, self._inertia[i] @ w + _cross(self._com[i], f)
+        f = self._mass[i] * _minus(v, _cross_const(self._com[i], w))
+        return f, _plus(self._inertia[i] @ w, _cross_const(self._com[i], f))
 
     def rnea(self, q: F64, dq: F64 | None = None, ddq: F64 | None = None) -> F64:
         """(N, 6) ``tau`` at rows ``q``, ``dq``, ``ddq`` (N, 6) (None: zeros, so ``rnea(q)``
@@ -84,18 +113,22 @@ class BatchRNEA:
         rows = q.shape[0]
         qt = np.ascontiguousarray(q.T)
         c, s = np.cos(qt), np.sin(qt)
+        if dq is None and ddq is None:
+            return self._gravity_torques(rows, c, s)
         qd = None if dq is None else np.ascontiguousarray(dq.T)
         qdd = None if ddq is None else np.ascontiguousarray(ddq.T)
         w = v = alpha = np.zeros((3, rows))
         a: F64 = np.repeat(-self._gravity[:, None], rows, axis=1)
         links: list[tuple[F64, F64]] = []
         for i in range(self.n):
-            Rt, p, ci, si = self._R[i].T, self._p[i], c[i], s[i]
+            R, p, ci, si = self._R[i], self._p[i], c[i], s[i]
             # the parent's motion in joint i's frame (Rz(q_i)^T R_i^T), then the joint's own
-            v = _rz(Rt @ (v - _cross(p, w)), ci, si, -1.0)
-            w = _rz(Rt @ w, ci, si, -1.0)
-            a = _rz(Rt @ (a - _cross(p, alpha)), ci, si, -1.0)
-            alpha = _rz(Rt @ alpha, ci, si, -1.0)
+            v, a = _minus(v, _cross_const(p, w)), _minus(a, _cross_const(p, alpha))
+            if R is not None:
+                Rt = R.T
+                v, w, a, alpha = Rt @ v, Rt @ w, Rt @ a, Rt @ alpha
+            v, w = _rz(v, ci, si, -1.0), _rz(w, ci, si, -1.0)
+            a, alpha = _rz(a, ci, si, -1.0), _rz(alpha, ci, si, -1.0)
             if qd is not None:
                 qi = qd[i]
                 w[2] += qi
@@ -111,6 +144,27 @@ class BatchRNEA:
                 hf, hn = self._inertia_times(i, v, w)
                 f, n = f + _cross(w, hf), n + _cross(w, hn) + _cross(v, hf)
             links.append((f, n))
+        tau = self._backward(links, c, s, rows)
+        if ddq is not None:
+            tau += self._armature * ddq
+        return tau
+
+    def _gravity_torques(self, rows: int, c: F64, s: F64) -> F64:
+        """(N, 6) ``g(q)`` from ``c = cos q``, ``s = sin q`` (6, N): :meth:`rnea` at rest, where
+        the velocities and ``alpha`` are zero, so only the base's ``-gravity`` travels out."""
+        a: F64 = np.repeat(-self._gravity[:, None], rows, axis=1)
+        links: list[tuple[F64, F64]] = []
+        for i in range(self.n):
+            R = self._R[i]
+            a = _rz(a if R is None else R.T @ a, c[i], s[i], -1.0)
+            f = self._mass[i] * a
+            n = _cross_const(self._com[i], f)
+            links.append((f, np.zeros_like(f) if n is None else n))
+        return self._backward(links, c, s, rows)
+
+    def _backward(self, links: list[tuple[F64, F64]], c: F64, s: F64, rows: int) -> F64:
+        """(N, 6) the joint torques: each link's (force, torque) (3, N), accumulated from the
+        tip, projected on its joint axis."""
         tau = np.empty((rows, self.n))
         f_child = n_child = np.zeros((3, rows))
         for i in range(self.n - 1, -1, -1):
@@ -118,8 +172,12 @@ class BatchRNEA:
             f, n = f + f_child, n + n_child
             tau[:, i] = n[2]
             R, p, ci, si = self._R[i], self._p[i], c[i], s[i]
-            f_child = R @ _rz(f, ci, si, 1.0)
-            n_child = R @ _rz(n, ci, si, 1.0) + _cross(p, f_child)
-        if ddq is not None:
-            tau += self._armature * ddq
+            f_child, n_child = _rz(f, ci, si, 1.0), _rz(n, ci, si, 1.0)
+            if R is not None:
+                f_child, n_child = R @ f_child, R @ n_child
+            n_child = _plus(n_child, _cross_const(p, f_child))
         return tau
+
+
+def _floats3(x: F64) -> tuple[float, float, float]:
+    return float(x[0]), float(x[1]), float(x[2])

@@ -242,8 +242,9 @@ class Collision:
     environment, margin and configurations (batch shape included). Not their values: the
     same check repeated agrees to about 1e-11 m (GJK's tolerance, see the module docstring),
     not bit for bit. What ``distances`` is completed from (the geometry, a copy of the
-    configurations, which pairs ``bounds`` holds exactly) is kept as plain fields, so that a
-    result pickles; its checker is looked up again (or rebuilt) on first access.
+    configurations, which link and box pairs ``bounds`` holds exactly) is kept as plain
+    fields, so that a result pickles; its checker is looked up again (or rebuilt) on first
+    access.
     """
 
     colliding: NDArray[np.bool_]
@@ -256,7 +257,7 @@ class Collision:
     _params: UR5Params = field(repr=False, compare=False)
     _environment: Environment = field(repr=False, compare=False)
     _q: NDArray[np.float64] = field(repr=False, compare=False)  # (N, 6), owned (a copy)
-    _exact: NDArray[np.bool_] = field(repr=False, compare=False)  # (N, P)
+    _computed: Any = field(repr=False, compare=False)  # flat (N, P) indices (list or array)
 
     __hash__ = None  # type: ignore[assignment]  # equal by value, and arrays are mutable
 
@@ -276,7 +277,7 @@ class Collision:
         """Signed distance of every checked pair (..., P) [m]."""
         checker = _checker(self._params, self._environment)
         values = self.bounds.reshape(-1, len(self.pair_names))
-        return checker.complete(self._q, values, self._exact).reshape(self.bounds.shape)
+        return checker.complete(self._q, values, self._computed).reshape(self.bounds.shape)
 
     @cached_property
     def pairs(self) -> Any:
@@ -285,6 +286,8 @@ class Collision:
         A tuple of (name, name) for one configuration; nested lists of such tuples over the
         batch axes otherwise.
         """
+        if self.closest.size == 0:  # an empty batch: nested empty lists of its shape
+            return np.empty(self.closest.shape, dtype=object).tolist()
         out = [self.pairs_of(n) for n in range(max(self.closest.size, 1))]
         if self.closest.ndim == 0:
             return out[0]
@@ -310,6 +313,15 @@ def link_hulls() -> tuple[NDArray[np.float64], ...]:
     """The convex-hull vertices (n_i, 3) of link i in DH frame i [m], i = 0..6 (read once)."""
     with np.load(_HULLS) as data:
         return tuple(np.ascontiguousarray(data[name], dtype=np.float64) for name in LINK_NAMES)
+
+
+@lru_cache(maxsize=1)
+def floor_hull_vertices() -> NDArray[np.float64]:
+    """The hulls of links 1..6 (those the floor can meet) as one padded (6, 3, n) array
+    (:func:`~ur5core._collision_bounds.padded`), built once."""
+    from ._collision_bounds import padded
+
+    return padded(link_hulls()[1:])
 
 
 def _convex(vertices: NDArray[np.float64]) -> Any:
@@ -380,7 +392,14 @@ def collision(
     Returns:
         :class:`Collision` with batch shape ``q.shape[:-1]``.
     """
-    q = as_joints(q)
+    if not (  # the fast path of as_joints: a finite float64 (..., 6) array (a nan/inf sums so;
+        # a Python sum of one configuration's six floats costs a fifth of numpy's)
+        type(q) is np.ndarray
+        and q.dtype == np.float64
+        and q.shape[-1:] == (6,)
+        and math.isfinite(sum(q.tolist()) if q.ndim == 1 else q.sum())
+    ):
+        q = as_joints(q)
     if environment is None:
         environment = _DEFAULT
     elif not isinstance(environment, Environment):
@@ -395,13 +414,22 @@ def collision(
         raise InvalidParameterError(f"margin must be a finite number [m], got {margin!r}")
     checker = _checker(params, environment)
     batch = q.shape[:-1]
-    Q = np.array(q.reshape(-1, 6))  # a copy: the caller may reuse q before ``distances``
-    values, exact, closest, dmin, witness = checker.run(Q, margin)
+    Q = q.reshape(-1, 6).copy()  # a copy: the caller may reuse q before ``distances``
+    values, computed, closest, dmin, witness = checker.run(Q, margin)
     P = len(checker.pair_names)
-    return Collision(
-        colliding=(dmin < margin).reshape(batch),
-        min_distance=dmin.reshape(batch),
-        closest=closest.reshape(batch),
+    if batch:
+        dmin = np.asarray(dmin, dtype=np.float64).reshape(batch)
+        colliding, closest = dmin < margin, np.asarray(closest, dtype=np.intp).reshape(batch)
+    else:  # one configuration: 0-d arrays of its Python values cost a third as much
+        (d,), (k,) = dmin, closest
+        dmin, colliding, closest = np.array(d), np.array(d < margin), np.array(k, dtype=np.intp)
+    # The fields set directly: a frozen dataclass's __init__ sets each by object.__setattr__
+    # (timed: 3.3 us against 0.8, a twentieth of a check); Collision has no __post_init__.
+    result = object.__new__(Collision)
+    result.__dict__.update(
+        colliding=colliding,
+        min_distance=dmin,
+        closest=closest,
         witness=witness.reshape(batch + (2, 3)),
         pair_names=checker.pair_names,
         margin=margin,
@@ -409,5 +437,6 @@ def collision(
         _params=params,
         _environment=environment,
         _q=Q,
-        _exact=exact,
+        _computed=computed,
     )
+    return result

@@ -18,6 +18,8 @@ from .params import UR5Params, cached_per_params
 __all__ = [
     "dh_transforms",
     "fk",
+    "flange_positions_unchecked",
+    "frame_axes_unchecked",
     "frames",
     "has_ur_layout",
     "jacobian",
@@ -63,6 +65,41 @@ def frames(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     for i in range(6):
         out[..., i + 1, :, :] = out[..., i, :, :] @ A[..., i, :, :]
     return out
+
+
+def frame_axes_unchecked(
+    params: UR5Params, q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The DH frames of :func:`frames` as axes in a (3, N) layout, for the batched laws.
+
+    Returns ``(x_6, y_6, z, o)``: the flange's x and y axes (3, N), the z axes (7, 3, N) and
+    origins (7, 3, N) [m] of DH frames 0..6, base frame (``frames(q)[n, i, :3, 2]`` is
+    ``z[i, :, n]``). ``q`` (N, 6) trusted. Frame i from frame i-1 ``(X, Y, Z, O)`` by
+    ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``: ``x_i = c X + s Y``, with ``v = c Y - s X``
+    ``y_i = ca v + sa Z``, ``z_i = ca Z - sa v``, ``o_i = O + d Z + a x_i`` (terms with a zero
+    ``a``, ``d`` or ``sa`` left out): a few dozen numpy operations on rows of N values in
+    place of six (N, 4, 4) matrix products.
+    """
+    n = q.shape[0]
+    th = (q + params.theta_offset).T
+    ct, st = np.cos(th), np.sin(th)
+    ca, sa = np.cos(params.alpha), np.sin(params.alpha)
+    z = np.empty((7, 3, n))
+    o = np.empty((7, 3, n))
+    z[0] = [[0.0], [0.0], [1.0]]
+    o[0] = 0.0
+    x: NDArray[np.float64] = np.array([[1.0], [0.0], [0.0]])
+    y: NDArray[np.float64] = np.array([[0.0], [1.0], [0.0]])
+    for i in range(6):
+        c, s, Z = ct[i], st[i], z[i]
+        x, v = c * x + s * y, c * y - s * x
+        if sa[i] == 0.0:
+            y, z[i + 1] = ca[i] * v, ca[i] * Z
+        else:
+            y, z[i + 1] = ca[i] * v + sa[i] * Z, ca[i] * Z - sa[i] * v
+        oi = o[i] + params.d[i] * Z if params.d[i] != 0.0 else o[i]
+        o[i + 1] = oi + params.a[i] * x if params.a[i] != 0.0 else oi
+    return x, y, z, o
 
 
 @cached_per_params
@@ -145,6 +182,33 @@ def _fk_chunk(params: UR5Params, th: NDArray[np.float64], T: NDArray[np.float64]
     T[2, 1] = c234 * c6 - s234 * c5s6
     T[2, 2] = -s234 * s5
     T[2, 3] = a2 * s2 + a3 * s23 - d5 * c234 + d6 * T[2, 2] + d1
+
+
+def flange_positions_unchecked(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(m, 3) flange origins [m] of the configurations ``q`` (m, 6) (trusted float64).
+
+    ``fk(params, q)[:, :3, 3]`` without the orientations: the UR layout's closed form keeps
+    :func:`_fk_chunk`'s expressions for the translation column (the same values, bitwise),
+    other tables take :func:`fk`. The simulator's output grid (``p``, ``p_d``) uses it.
+    """
+    if not has_ur_layout(params):
+        return fk(params, q)[:, :3, 3]
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    th = q + params.theta_offset
+    t1, t2, t3, t4, t5 = th.T[:5]
+    t23 = t2 + t3
+    t234 = t23 + t4
+    ang = np.stack([t1, t2, t23, t234, t5])
+    c1, c2, c23, c234, c5 = np.cos(ang)
+    s1, s2, s23, s234, s5 = np.sin(ang)
+    px = a2 * c2 + a3 * c23 + d5 * s234 + d6 * (-c234 * s5)
+    pz = d4 + d6 * c5
+    out = np.empty((q.shape[0], 3))
+    out[:, 0] = c1 * px + s1 * pz
+    out[:, 1] = s1 * px - c1 * pz
+    out[:, 2] = a2 * s2 + a3 * s23 - d5 * c234 + d6 * (-s234 * s5) + d1
+    return out
 
 
 def _fk_scalar(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:

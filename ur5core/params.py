@@ -149,16 +149,20 @@ class UR5Params:
             object.__setattr__(self, name, _frozen(getattr(self, name), name, shape))
         if np.any(self.masses <= 0):
             raise InvalidParameterError(f"UR5Params.masses must be positive, got {self.masses}")
-        for i, inertia in enumerate(self.inertias):
-            if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12):
+        # All six links at once (every run builds a few of these); the first bad one named.
+        inertias = self.inertias
+        asym = np.abs(inertias - inertias.transpose(0, 2, 1)).max(axis=(1, 2)) > 1e-12
+        evs = np.linalg.eigvalsh(inertias)
+        # Physical consistency: positive principal moments obeying the triangle inequality.
+        bad = asym | (evs[:, 0] <= 0) | (evs[:, 0] + evs[:, 1] < evs[:, 2] * (1 - 1e-9))
+        if bad.any():
+            i = int(np.argmax(bad))
+            if asym[i]:
                 raise InvalidParameterError(f"UR5Params.inertias[{i}] must be symmetric")
-            ev = np.linalg.eigvalsh(inertia)
-            # Physical consistency: positive principal moments obeying the triangle inequality.
-            if ev[0] <= 0 or ev[0] + ev[1] < ev[2] * (1 - 1e-9):
-                raise InvalidParameterError(
-                    f"UR5Params.inertias[{i}] is not a physical inertia "
-                    f"(principal moments {ev} must be positive and satisfy I1 + I2 >= I3)"
-                )
+            raise InvalidParameterError(
+                f"UR5Params.inertias[{i}] is not a physical inertia "
+                f"(principal moments {evs[i]} must be positive and satisfy I1 + I2 >= I3)"
+            )
         if np.any(self.q_min >= self.q_max):
             raise InvalidParameterError("UR5Params.q_min must be below q_max on every joint")
         for name in ("dq_max", "tau_max"):

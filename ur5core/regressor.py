@@ -155,6 +155,7 @@ class BaseParameters:
         return regressor(self.params, q, dq, ddq)[..., self.independent]
 
     def __repr__(self) -> str:
+        """The count and the first three names (the projection is 36 x 60 for the UR5)."""
         return f"BaseParameters(n={self.n}, names={self.names[:3]}...)"
 
 

@@ -33,8 +33,10 @@ from .errors import InvalidParameterError, ShapeError
 __all__ = [
     "QUATERNION_MIN_NORM",
     "ROTATION_TOL",
+    "cross_columns",
     "pose_from_position_quaternion",
     "quaternion_wxyz",
+    "rotation_log_unchecked",
     "rotation_matrix",
 ]
 
@@ -42,6 +44,11 @@ __all__ = [
 ROTATION_TOL = 1e-6
 #: Quaternions are normalized; below this norm there is no direction to normalize.
 QUATERNION_MIN_NORM = 1e-9
+#: Pinocchio's log3 uses its series where ``tr R > 3 - prec`` (near 0) and its singular form
+#: where ``cos theta < -1 + prec`` (near pi), ``prec`` =
+#: ``TaylorSeriesExpansion<double>::precision<2>()`` = eps^(1/3).
+_EPS64 = float(np.finfo(np.float64).eps)
+_LOG3_PREC = _EPS64 ** (1.0 / 3.0)
 
 
 def _rotation_part(M: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -134,3 +141,50 @@ def pose_from_position_quaternion(
     T[..., :3, 3] = p
     T[..., 3, 3] = 1.0
     return T
+
+
+def rotation_log_unchecked(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vectors ``theta * axis`` (..., 3) of rotations ``R`` (..., 3, 3): ``pin.log3``
+    over a batch, ``R`` trusted (no validation: the batched io_fbl law's hot path).
+
+    Pinocchio's own steps, vectorized: the columns renormalized (x and y unit, z = x cross y,
+    x = y cross z); ``a = (R_21 - R_12, R_02 - R_20, R_10 - R_01) / 2``; the result ``t a``
+    with ``t = theta / sin theta``, ``theta = acos((tr R - 1) / 2)`` (near ``theta = 0``:
+    ``theta = sqrt(3 - tr R)`` and the series ``t = 1 + |a|^2 / 6 + 3 |a|^4 / 40``). The
+    rows within its ``precision`` of ``theta = pi`` (its singular form) call ``pin.log3``.
+    """
+    batch = R.shape[:-2]
+    R = R.reshape(-1, 3, 3)
+    x, y = R[:, :, 0], R[:, :, 1]
+    x = x / np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1] + x[:, 2] * x[:, 2])[:, None]
+    y = y / np.sqrt(y[:, 0] * y[:, 0] + y[:, 1] * y[:, 1] + y[:, 2] * y[:, 2])[:, None]
+    z = cross_columns(x.T, y.T).T  # rows (n, 3) as the (3, n) columns it takes
+    x = cross_columns(y.T, z.T).T
+    tr = x[:, 0] + y[:, 1] + z[:, 2]
+    cos = (tr - 1.0) / 2.0
+    prec = _LOG3_PREC
+    a = np.empty((R.shape[0], 3))
+    a[:, 0] = 0.5 * (y[:, 2] - z[:, 1])
+    a[:, 1] = 0.5 * (z[:, 0] - x[:, 2])
+    a[:, 2] = 0.5 * (x[:, 1] - y[:, 0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        expansion = np.sqrt(2.0 * (1.0 - cos) + _EPS64 * _EPS64)
+        theta = np.where(tr <= 3.0 - prec, np.arccos(cos), expansion)
+        n2 = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
+        t = np.where(theta >= prec, theta / np.sin(theta), 1.0 + n2 / 6.0 + n2 * n2 * 3.0 / 40.0)
+    out = t[:, None] * a
+    for k in np.flatnonzero(~(cos >= -1.0 + prec)):
+        out[k] = pin.log3(R[k])
+    return out.reshape(batch + (3,))
+
+
+def cross_columns(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a x b`` over axis -2 of (..., 3, N) arrays (one contiguous row per component, the
+    layout of the batched kinematics and RNEA); ``a`` or ``b`` may broadcast, e.g. (3, 1)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    out[..., 0, :] = a1 * b2 - a2 * b1
+    out[..., 1, :] = a2 * b0 - a0 * b2
+    out[..., 2, :] = a0 * b1 - a1 * b0
+    return out

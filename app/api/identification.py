@@ -7,17 +7,20 @@ the standard processing), OLS or WLS estimates of the 36 base parameters and 12 
 terms with their standard deviations, the physical-consistency check, and the torque
 prediction on a second trajectory. An import parses the uploaded files' text
 (:func:`ur5core.identification.parse_recording`; a bad file is a 422 naming the row or
-column) and processes it. The app's body limit bounds the files. Plain ``def`` routes: they
-run in the thread pool.
+column) and processes it. The app's body limit bounds the files. Plain ``def`` routes run in
+the thread pool; the synchronous identification is ``async`` so that it can watch its client
+while the job table's worker computes.
 """
 
 from __future__ import annotations
 
+import logging
 from typing import Annotated, Any
 
+import anyio
 import numpy as np
 from fastapi import APIRouter, Depends, Path, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 
 from ur5core import UR5Params
 from ur5core import identification as idn
@@ -177,22 +180,39 @@ def _identify(body: IdentificationRequest, report: Report | None = None) -> Iden
     return _response(result, val, true=true, design=design)
 
 
+log = logging.getLogger("ur5studio.api")
+
+#: A synchronous job that ended without a result or an error: cancelled behind its back.
+_GONE = {"status": 503, "detail": "the identification job was cancelled"}
+
+#: How often the synchronous route looks whether its client is still there [s].
+DISCONNECT_POLL = 0.25
+
+
 @router.post(
     "/identification",
     response_model=IdentificationResponse,
     responses={429: {"description": "the job queue is full (Retry-After)"}},
 )
-def identification(body: IdentificationRequest, jobs: JobsDep) -> Any:
+async def identification(body: IdentificationRequest, jobs: JobsDep, request: Request) -> Any:
     """Design an excitation (condition number vs random designs), simulate the experiment on
     the plant, identify the base parameters and friction (with standard deviations and the
     error against the plant's true values) and validate on a second trajectory. Synchronous,
     but run through the job table and waited for (tens of seconds at the defaults): it
-    shares the jobs' one worker and queue bound (429 with ``Retry-After`` when full).
-    ``POST /api/identification/jobs`` runs the same in the background with progress."""
+    shares the jobs' one worker and queue bound (429 with ``Retry-After`` when full), and a
+    client that goes away cancels its job (at the job's next progress step), so an abandoned
+    request does not hold the worker. ``POST /api/identification/jobs`` runs the same in
+    the background with progress."""
     _plant(body)  # the plant's 422s before queueing
-    view = jobs.run("identification", lambda report: _identify(body, report))
-    if view["status"] == "failed":
-        error = dict(view["error"])
+    job = jobs.submit("identification", lambda report: _identify(body, report))
+    while not await anyio.to_thread.run_sync(jobs.wait, job["id"], DISCONNECT_POLL):
+        if await request.is_disconnected():
+            log.info("identification job %s: the client went away, cancelling", job["id"])
+            jobs.cancel(job["id"])
+            return Response(status_code=499)  # nobody reads it
+    view = jobs.get(job["id"])
+    if view["status"] != "done":
+        error = dict(view["error"] or _GONE)
         return JSONResponse(error, status_code=int(error.pop("status")))
     return view["result"]
 
@@ -217,15 +237,43 @@ def identification_job(body: IdentificationRequest, jobs: JobsDep) -> JSONRespon
     return accepted(view)
 
 
+@router.get("/identification/jobs", responses={200: {"model": list[IdentificationJob]}})
+def identification_jobs(jobs: JobsDep) -> list[dict[str, Any]]:
+    """The jobs kept in memory, newest first: queued, running and the newest 32 finished,
+    including the synchronous route's (each a job of the same table), without their
+    ``result`` (``GET urls.self`` has it)."""
+    return [_job_view(view) for view in jobs.views()]
+
+
 @router.get("/identification/jobs/{job_id}", responses={200: {"model": IdentificationJob}})
 def identification_job_status(
     job_id: Annotated[str, Path(max_length=64)], jobs: JobsDep
 ) -> dict[str, Any]:
-    """A job's status (``queued``, ``running``, ``done``, ``failed``), progress in [0, 1],
-    stage (``starting``, ``design``, ``experiment``, ``identify``, ``validate``) and, when
-    finished, its
+    """A job's status (``queued``, ``running``, ``done``, ``failed``, ``cancelled``),
+    progress in [0, 1], stage (``starting``, ``design``, ``experiment``, ``identify``,
+    ``validate``) and, when finished, its
     ``result`` or ``error``."""
     return _job_view(jobs.get(job_id))
+
+
+@router.post(
+    "/identification/jobs/{job_id}/cancel",
+    status_code=202,
+    dependencies=[RequireToken],
+    responses={
+        202: {"model": IdentificationJob},
+        404: {"description": "no such job"},
+        409: {"description": "the job has already finished"},
+    },  # fmt: skip
+)
+def cancel_identification_job(
+    job_id: Annotated[str, Path(max_length=64)], jobs: JobsDep
+) -> dict[str, Any]:
+    """Cancel a queued job (it ends ``cancelled`` at once) or a running one (it ends
+    ``cancelled`` at its next progress step, within a design iteration, or, past its last
+    step, when it returns, its result dropped); a finished job is
+    a 409. The answer is the job's view after the request (``running`` until that step)."""
+    return _job_view(jobs.cancel(job_id))
 
 
 def _job_view(view: dict[str, Any]) -> dict[str, Any]:

@@ -44,15 +44,25 @@ MAX_DESIGN_COST = 10_000
 DRAW_COST = 30
 
 
-class ExcitationSpec(Model):
-    """The Fourier excitation (``ur5core.identification.excitation``). The optimization is
-    the expensive step: ``max_iterations = 0`` keeps the best random draw."""
+#: The default SLSQP iterations of a request: the most within MAX_DESIGN_COST for the
+#: library's family (6 harmonics of 20 s, 60 samples, 5 draws): condition number 44, 25x the
+#: random draws of that family, in ~30 s (docs/identification.md).
+DEFAULT_ITERATIONS = 21
 
-    harmonics: int = Field(3, ge=2, le=8, description="Fourier harmonics per joint (at rest "
+
+class ExcitationSpec(Model):
+    """The Fourier excitation (``ur5core.identification.excitation``): by default the
+    library's family and samples, with the iterations the cost bound allows. The
+    optimization is the expensive step: ``max_iterations = 0`` keeps the best random draw."""
+
+    harmonics: int = Field(6, ge=2, le=8, description="Fourier harmonics per joint (at rest "
                            "at t = 0 leaves a single harmonic no motion)")  # fmt: skip
-    period: float = Field(10.0, gt=0.5, le=60.0, description="base period = experiment length [s]")
-    n_samples: int = Field(40, ge=10, le=200, description="samples per period of the design")
-    max_iterations: int = Field(60, ge=0, le=100, description="SLSQP iterations")
+    period: float = Field(20.0, gt=0.5, le=60.0, description="base period = experiment length [s]")
+    n_samples: int = Field(60, ge=10, le=200, description="samples per period of the design")
+    max_iterations: int = Field(
+        DEFAULT_ITERATIONS, ge=0, le=100, description="SLSQP iterations (the default: the most "
+        "the cost bound allows with the other defaults; the library's is 60)"
+    )  # fmt: skip
     n_random: int = Field(5, ge=1, le=20, description="random draws (start and comparison)")
     seed: int = Field(1, ge=0, le=2**31 - 1, description="seeds the design (the library's "
                       "default, the seed of the documented figures)")  # fmt: skip
@@ -207,10 +217,11 @@ class IdentificationJob(BaseModel):
 
     id: str
     kind: str = Field(description="identification")
-    status: Literal["queued", "running", "done", "failed"]
+    status: Literal["queued", "running", "done", "failed", "cancelled"]
     progress: float = Field(description="fraction done in [0, 1]")
     stage: str = Field(
-        description="queued, starting, design, experiment, identify, validate, done, failed"
+        description="queued, starting, design, experiment, identify, validate, done, failed, "
+        "cancelled"
     )
     created: float = Field(description="Unix time [s]")
     started: float | None = None

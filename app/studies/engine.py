@@ -3,6 +3,14 @@
 ``UR5_DASK_SCHEDULER=tcp://host:8786`` connects to that scheduler and starts nothing locally;
 otherwise ``UR5_DASK_WORKERS`` worker processes (default: the core count, one thread each:
 the simulations hold the GIL) form an embedded cluster without its web dashboard.
+
+The embedded workers are spawned without Dask's default ``MALLOC_TRIM_THRESHOLD_=65536``
+(``distributed.nanny.pre-spawn-environ``). Setting it fixes glibc's mmap threshold at 128 KiB, so
+every output-grid array of a member (10,001 x 6 float64 is 480 KB) is mapped and unmapped
+again, page by page: a 4.1.2 member cost 65 ms of CPU with it against 45 ms without (one
+process, best of 20). The image's ``dask worker`` processes get the same from
+``docker/dask.yaml`` (installed as ``/etc/dask/ur5studio.yaml``); a cluster of your own can
+use that file (docs/studies.md).
 """
 
 from __future__ import annotations
@@ -13,6 +21,9 @@ import threading
 from typing import Any
 
 log = logging.getLogger("ur5studio.studies")
+
+# None unsets a variable of Dask's pre-spawn environment (distributed.nanny).
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 __all__ = ["DaskEngine"]
 
@@ -34,6 +45,7 @@ class DaskEngine:
     def client(self) -> Any:
         with self._lock:
             if self._client is None:
+                import dask
                 from distributed import Client, LocalCluster
 
                 if self.scheduler is not None:
@@ -41,13 +53,14 @@ class DaskEngine:
                     self._client = Client(self.scheduler, timeout="10s")
                 else:
                     log.info("studies: starting an embedded Dask cluster of %d", self.workers)
-                    self._cluster = LocalCluster(
-                        n_workers=self.workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        dashboard_address=None,
-                        host="127.0.0.1",
-                    )
+                    with dask.config.set(WORKER_CONFIG):  # the nannies read it when made
+                        self._cluster = LocalCluster(
+                            n_workers=self.workers,
+                            threads_per_worker=1,
+                            processes=True,
+                            dashboard_address=None,
+                            host="127.0.0.1",
+                        )
                     self._client = Client(self._cluster)
             return self._client
 

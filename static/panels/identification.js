@@ -2,7 +2,7 @@
 // design, simulated experiment, estimates with their standard deviations, validation) with
 // its progress, then the tables (panels/idnresult.js) and the torque-prediction plot
 // (panels/idnplot.js); the import form is panels/idnimport.js.
-import { runIdentificationJob } from "../api.js";
+import { cancelIdentificationJob, runIdentificationJob } from "../api.js";
 import { $, el, isNarrow } from "../dom.js";
 import { showView } from "../tabs.js";
 import { useModel } from "./form.js";
@@ -26,17 +26,42 @@ function requestOf(form) {
 }
 
 const STAGES = { queued: "Waiting for a free worker", starting: "Starting", design: "Designing the excitation",
-  experiment: "Simulating the experiment", identify: "Identifying", validate: "Validating on a second trajectory", done: "Done" };
+  experiment: "Simulating the experiment", identify: "Identifying", validate: "Validating on a second trajectory", done: "Done",
+  cancelled: "Cancelled" };
 
-/** A progress bar and its stage, updated by the job's polls. */
+/** A progress bar and its stage, updated by the job's polls, and a Cancel button for the job
+ * (enabled once the job exists; a running job stops at its next progress step). */
 function progressNode() {
   const bar = el("progress", { id: "idn-progress", max: "1", value: "0" });
   const label = el("span", { class: "muted small", id: "idn-stage", text: STAGES.queued });
-  const node = el("div", { class: "idn-progress" }, bar, label);
-  const update = (fraction, stage) => {
+  const cancel = el("button", { type: "button", class: "btn", id: "idn-cancel", text: "Cancel", disabled: "" });
+  const note = el("span", { class: "small bad", id: "idn-cancel-note", role: "alert" });
+  const node = el("div", { class: "idn-progress" }, bar, label, cancel, note);
+  let url = null;
+  let cancelling = false;
+  cancel.addEventListener("click", async () => {
+    cancel.disabled = cancelling = true;
+    label.textContent = "Cancelling…";
+    note.textContent = "";
+    try {
+      await cancelIdentificationJob(url);
+    } catch (err) {
+      // 409: it finished meanwhile, and the next poll says how. Otherwise (no answer, the
+      // token refused) the job goes on: say why and let the user try again.
+      if (err.status !== 409) {
+        cancelling = cancel.disabled = false;
+        note.textContent = err.message;
+      }
+    }
+  });
+  const update = (fraction, stage, job) => {
     bar.value = fraction;
     bar.dataset.stage = stage;
-    label.textContent = `${STAGES[stage] ?? stage}… ${Math.round(100 * fraction)} %`;
+    if (!cancelling) label.textContent = `${STAGES[stage] ?? stage}… ${Math.round(100 * fraction)} %`;
+    if (url === null && job) {
+      url = job.urls.self;
+      cancel.disabled = false;
+    }
   };
   return { node, update };
 }

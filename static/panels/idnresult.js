@@ -1,6 +1,7 @@
 // The identification result as tables (shared by the simulated experiment of
 // panels/identification.js and the recordings of panels/idnimport.js): a summary, then the
 // estimates with σ, σ %, the true values (simulations only) and the error in σ.
+import { JobCancelledError } from "../api.js";
 import { el, showFailure } from "../dom.js";
 import { fmtNum } from "../format.js";
 
@@ -40,7 +41,7 @@ export function table(r, id) {
 }
 
 /** Run `work()` for a form: its submit button disabled meanwhile, `out.dataset.state` busy →
- * done, or failed with the error's message shown in `out`. */
+ * done, cancelled (a cancelled job), or failed with the error's message shown in `out`. */
 export async function whileBusy(form, out, work) {
   const button = form.querySelector("button[type=submit]");
   button.disabled = true;
@@ -49,8 +50,13 @@ export async function whileBusy(form, out, work) {
     await work();
     out.dataset.state = "done";
   } catch (err) {
-    showFailure(out, err.message);
-    out.dataset.state = "failed";
+    if (err instanceof JobCancelledError) {
+      out.replaceChildren(el("p", { class: "muted", text: err.message }));
+      out.dataset.state = "cancelled";
+    } else {
+      showFailure(out, err.message);
+      out.dataset.state = "failed";
+    }
   } finally {
     button.disabled = false;
   }

@@ -200,6 +200,12 @@ def test_token_guard_on_create_and_delete_reads_stay_open(tmp_path) -> None:
         r = c.post("/api/identification/jobs", json=bad,
                    headers={"Authorization": "Bearer s3cret-token"})  # fmt: skip
         assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "harmonics"
+        # Cancelling one changes shared state: guarded too (past the guard: an unknown id).
+        r = c.post("/api/identification/jobs/nope/cancel")
+        assert r.status_code == 401 and r.headers["WWW-Authenticate"] == "Bearer"
+        r = c.post("/api/identification/jobs/nope/cancel",
+                   headers={"Authorization": "Bearer s3cret-token"})  # fmt: skip
+        assert r.status_code == 404
 
 
 RUN_KEYS = [

@@ -82,6 +82,9 @@ def test_noisy_experiment_estimates_within_their_sigma_and_validates_at_the_nois
             {"excitation": {"max_iterations": 5, "n_random": 20, "n_samples": 200, "harmonics": 8}},
             ["body", "excitation"],
         ),
+        # the defaults (6 harmonics, 60 samples, 5 draws) with one iteration more than the
+        # default 21: (22 + 5) x 60 x 6 + 2 x 5 x 30 = 10,020 units, over the 10,000
+        ({"excitation": {"max_iterations": 22}}, ["body", "excitation"]),
         # (5 + 20) x 200 x 2 = 10,000 regressor units, plus the 40 draws' collision checks
         (
             {"excitation": {"max_iterations": 5, "n_random": 20, "n_samples": 200, "harmonics": 2}},

@@ -4,19 +4,24 @@ The result is checked against the plant's true base parameters (computed here fr
 the request describes, noise-free: to 1e-6 relative), the progress against its contract
 (non-decreasing, in [0, 1], 1 when done, the stages in the pipeline's order); the queue
 bound (429 with Retry-After), a failing job's error and the 422s before queueing on the
-job table itself with a job that waits for an event.
+job table itself with a job that waits for an event; cancel (a queued job never runs, a
+running one stops within its design) and a synchronous request abandoned by its client.
 """
 
 from __future__ import annotations
 
+import json
+import socket
 import threading
 import time
 
+import httpx
 import numpy as np
 import pytest
 
 from app.errors import FieldError, NotFoundError, QueueFullError
 from app.jobs import JobTable
+from tests.serving import serve
 from ur5core import UR5Params
 from ur5core.regressor import base_parameters
 
@@ -99,3 +104,69 @@ def test_job_table_bounds_its_queue_and_reports_failures():
     finally:
         gate.set()
         table.shutdown()
+
+
+#: The default design: tens of seconds of work, reported per iteration.
+LONG = {"validate_on": "none"}
+
+
+def _until(client, url: str, pred, timeout: float = 60.0) -> dict:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        view = client.get(url).json()
+        if pred(view):
+            return view
+        time.sleep(0.05)
+    raise AssertionError(f"not reached in {timeout} s: {view}")
+
+
+def test_cancel_stops_a_running_job_and_frees_the_worker(client):
+    job = client.post("/api/identification/jobs", json=LONG).json()
+    url = job["urls"]["self"]
+    _until(client, url, lambda v: v["stage"] == "design" and v["progress"] > 0)
+    queued = client.post("/api/identification/jobs", json=LONG).json()
+    r = client.post(queued["urls"]["self"] + "/cancel")
+    assert r.status_code == 202 and r.json()["status"] == "cancelled"  # never started
+    r = client.post(url + "/cancel")
+    assert r.status_code == 202 and r.json()["id"] == job["id"]
+    view = _until(client, url, lambda v: v["status"] != "running", timeout=30)
+    assert view["status"] == view["stage"] == "cancelled" and view["result"] is None
+    assert view["progress"] < 0.8  # it stopped within the design
+    r = client.post(url + "/cancel")
+    assert r.status_code == 409 and "already finished (cancelled)" in r.text
+    assert client.post("/api/identification/jobs/nope/cancel").status_code == 404
+    listed = client.get("/api/identification/jobs").json()
+    assert [v["id"] for v in listed[:2]] == [queued["id"], job["id"]]
+    assert [v["status"] for v in listed[:2]] == ["cancelled", "cancelled"]
+    assert all(v["result"] is None for v in listed)  # summaries: urls.self has the result
+    # The one worker is free: a small job runs to its end.
+    small = {"excitation": FAST, "measurement": None, "validate_on": "none"}
+    done = client.post("/api/identification/jobs", json=small).json()
+    assert _poll(client, done["urls"]["self"])[-1]["status"] == "done"
+
+
+def test_an_abandoned_synchronous_request_cancels_its_job(tmp_path):
+    """A real server: the client sends ``POST /api/identification`` on a socket and goes
+    away while the design runs; the job (listed by ``GET /api/identification/jobs``) ends
+    ``cancelled`` instead of holding the one worker for the rest of its design."""
+    srv = serve(tmp_path, {"UR5_SCENE_ENABLED": "false"})
+    try:
+        body = json.dumps(LONG).encode()
+        sock = socket.create_connection(("127.0.0.1", srv.port))
+        sock.sendall(b"POST /api/identification HTTP/1.1\r\nHost: x\r\n"
+                     b"Content-Type: application/json\r\n"
+                     b"Content-Length: %d\r\n\r\n%s" % (len(body), body))  # fmt: skip
+        with httpx.Client(base_url=srv.url, timeout=10) as c:
+            end = time.monotonic() + 60
+            while time.monotonic() < end:
+                jobs = c.get("/api/identification/jobs").json()
+                if jobs and jobs[0]["stage"] == "design" and jobs[0]["progress"] > 0:
+                    break
+                time.sleep(0.05)
+            else:
+                raise AssertionError(f"the job did not start its design: {jobs}")
+            sock.close()
+            view = _until(c, jobs[0]["urls"]["self"], lambda v: v["status"] != "running", 30)
+            assert view["status"] == "cancelled" and view["progress"] < 0.8, view
+    finally:
+        srv.stop()

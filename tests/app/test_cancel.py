@@ -13,7 +13,14 @@ from app.main import create_app
 from .conftest import make_settings, wait_status
 
 # Long enough (simulated 30 s at 200 Hz) to still be in flight when the test acts on it.
-LONG = {"controller": "pd_gravity", "duration": 30.0, "output_rate": 200.0}
+# An ILC run updating every 0.1 s: a chunk per update (odeint hands out a continuous run's
+# samples once per 10 s span, which a 30 s pd_gravity run covers in a fraction of a second)
+LONG = {
+    "controller": "ilc_gravity",
+    "params": {"period": 0.1},
+    "duration": 30.0,
+    "output_rate": 200.0,
+}
 SHORT = {"controller": "pd_gravity", "duration": 0.2, "output_rate": 100.0}
 
 

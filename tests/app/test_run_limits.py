@@ -99,14 +99,15 @@ def test_a_run_longer_than_run_timeout_ends_timed_out_with_its_partial_data(clie
 
 def test_retry_after_is_estimated_from_the_running_runs_progress(tmp_path):
     """With the only worker busy and no queue, Retry-After is when the run is expected to
-    end; compared with when it really ends. The run is a sampled fbl_pid run (4,000 control
-    samples of equal cost, a few seconds of work) so that it is still running, at any machine
-    speed, when the second request arrives; a continuous 20 s pd_gravity run took 0.1 s and
-    sometimes ended first. The estimate is linear in the progress."""
+    end; compared with when it really ends. The run is a sampled fbl_pid run (10,000 control
+    samples of equal cost, a few seconds of work; 4,000 took about 1.4 s with odeint, an
+    estimate of 1 s) so that it is still running, at any machine speed, when the second
+    request arrives; a continuous 20 s pd_gravity run took 0.1 s and sometimes ended first.
+    The estimate is linear in the progress."""
     settings = make_settings(tmp_path, queue_size=0, run_timeout=600)
     body = {
         "controller": "fbl_pid",
-        "duration": 4.0,
+        "duration": 10.0,
         "control_rate": 1000.0,
         "output_rate": 100.0,
     }

@@ -19,6 +19,14 @@ from .conftest import make_settings, read_sse, wait_status
 # A run that takes many seconds of wall time: the ILC restarts its integration every 2.5 s.
 LONG = {"controller": "ilc_gravity", "duration": 3600.0, "output_rate": 10.0}
 SHORT = {"controller": "pd_gravity", "duration": 2.0, "output_rate": 100.0}
+# odeint hands out a continuous run's samples once per 10 s span: an ILC run updating every
+# 0.25 s streams a chunk per update (eight in 2 s)
+STREAMED = {
+    "controller": "ilc_gravity",
+    "params": {"period": 0.25},
+    "duration": 2.0,
+    "output_rate": 100.0,
+}
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +71,11 @@ def test_run_streamed_over_sse_matches_its_stored_data(runs_client) -> None:
         "events": f"/api/runs/{run_id}/events",
     }
     events = read_sse(c, body["urls"]["events"])
-    assert [e["id"] for e in events] == list(range(1, len(events) + 1))
+    # a large samples event is sent in pieces, the id on its last one
+    assert [e["id"] for e in events if e["id"] is not None] == list(
+        range(1, len([e for e in events if e["id"] is not None]) + 1)
+    )
+    assert events[-1]["id"] is not None
     assert events[-1]["event"] == "done"
     assert {e["event"] for e in events} == {"progress", "samples", "done"}
     progress = [e["data"]["progress"] for e in events if e["event"] == "progress"]
@@ -99,8 +111,9 @@ def test_run_streamed_over_sse_matches_its_stored_data(runs_client) -> None:
 
 def test_late_client_gets_the_same_stream_and_last_event_id_resumes(runs_client) -> None:
     c = runs_client
-    run_id = c.post("/api/runs", json=SHORT).json()["id"]
+    run_id = c.post("/api/runs", json=STREAMED).json()["id"]
     live = read_sse(c, f"/api/runs/{run_id}/events")
+    assert len(live) > 8 and [e["id"] for e in live] == list(range(1, len(live) + 1))
     wait_status(c, run_id, {"completed"})
     late = read_sse(c, f"/api/runs/{run_id}/events")  # replayed from the store
     assert late == live

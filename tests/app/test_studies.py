@@ -202,3 +202,24 @@ def test_presets_are_valid_studies(name: str, tmp_path) -> None:
 
     spec = StudyService(make_settings(tmp_path)).validate(PRESETS[name])
     assert spec.n == {"ilc_convergence": 24, "payload_robustness": 22}.get(name, 1000)
+
+
+def _allocator_environment() -> dict[str, str | None]:  # runs in each worker
+    import os
+
+    return {k: os.environ.get(k) for k in ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")}
+
+
+def test_embedded_workers_keep_glibcs_dynamic_mmap_threshold(client: TestClient) -> None:
+    """Dask's default pre-spawn MALLOC_TRIM_THRESHOLD_ is unset for the embedded workers
+    (app/studies/engine.py); the rest of Dask's pre-spawn environment is kept."""
+    import dask
+    import distributed  # noqa: F401 - loads Dask's distributed.yaml defaults
+
+    dask_default = dask.config.get("distributed.nanny.pre-spawn-environ")
+    assert dask_default["MALLOC_TRIM_THRESHOLD_"] is not None  # what the engine undoes
+    engine = client.app.state.studies.engine
+    seen = engine.client().run(_allocator_environment)
+    assert len(seen) == 2
+    for env in seen.values():
+        assert env == {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": "1"}

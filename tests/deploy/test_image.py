@@ -408,6 +408,14 @@ def test_compose_dask_profile_runs_a_study_on_its_cluster(
             # The members' tasks (app.studies.runner submits ``run_batch``) finished there.
             assert client.run_on_scheduler(run_batch_seconds) > 0
             assert len(client.scheduler_info()["workers"]) == 2
+
+            def trim_threshold() -> str | None:  # runs in each worker of the image
+                import os
+
+                return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+            # docker/dask.yaml unsets Dask's pre-spawn default (65536) in the image's workers
+            assert list(client.run(trim_threshold).values()) == [None, None]
         health = httpx.get(compose.url + "/api/health", timeout=10).json()
         assert health["status"] == "ok", health
         assert rows[3]["values"] == {"params.kp": 300.0, "params.kd": 30.0}

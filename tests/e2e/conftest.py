@@ -49,6 +49,9 @@ def page(browser):
     Chromium's "Failed to load resource" lines are left out: they are the 4xx answers a test
     provokes on purpose (an invalid request is a 422 the page shows), not the page's errors."""
     context = browser.new_context(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    # Playwright's 30 s per action, doubled: the 3D scene renders WebGL in software, and a
+    # screenshot of it took over 30 s on the 2-core machine at load 8 (waits, not assertions)
+    context.set_default_timeout(60_000)
     pg = context.new_page()
     errors = console_errors(pg)
     try:

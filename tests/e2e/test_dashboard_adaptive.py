@@ -165,3 +165,36 @@ def test_a_negative_payload_is_the_servers_error_not_the_bare_arm(live_server, p
     failure = page.locator("#idn-result .callout.bad")
     failure.wait_for(timeout=30_000)
     assert "mass" in failure.inner_text()
+
+
+def test_cancel_stops_the_identification_job_and_frees_the_form(live_server, page) -> None:
+    """The progress bar's Cancel ends the running job (the server says ``cancelled``, the
+    design not finished) and the form can be sent again; a cancel that fails to reach the
+    server is said and can be retried."""
+    page.goto(f"{live_server.url}/#identification")
+    page.wait_for_selector("body[data-ready=true]", timeout=30_000)
+    page.fill("#idn-iterations", "21")  # the longest design the form allows: tens of seconds
+    with page.expect_response(lambda r: r.url.endswith("/api/identification/jobs"),
+                              timeout=60_000) as answer:  # fmt: skip
+        page.click("#idn-form button[type=submit]")
+    url = live_server.url + answer.value.json()["urls"]["self"]
+    page.wait_for_selector('#idn-progress[data-stage="design"]', timeout=60_000)
+    assert page.locator("#idn-form button[type=submit]").is_disabled()
+    screenshot(page, "dashboard-identification-running-wide")
+    # A cancel that never reaches the server (the connection fails) says so and can be
+    # tried again; the job goes on meanwhile.
+    page.route("**/cancel", lambda route: route.abort("connectionfailed"))
+    page.click("#idn-cancel")
+    page.wait_for_function("document.querySelector('#idn-cancel-note').textContent !== ''")
+    assert page.locator("#idn-cancel").is_enabled()
+    assert httpx.get(url, timeout=10).json()["status"] == "running"
+    page.unroute("**/cancel")
+    with page.expect_response(lambda r: r.url.endswith("/cancel"), timeout=30_000) as cancel:
+        page.click("#idn-cancel")
+    assert cancel.value.status == 202
+    page.wait_for_selector('#idn-result[data-state="cancelled"]', timeout=60_000)
+    job = httpx.get(url, timeout=10).json()
+    assert job["status"] == "cancelled" and job["progress"] < 0.8 and job["result"] is None
+    assert "cancelled" in page.locator("#idn-result").inner_text()
+    assert page.locator("#idn-form button[type=submit]").is_enabled()
+    screenshot(page, "dashboard-identification-cancelled-wide")

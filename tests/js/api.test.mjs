@@ -208,3 +208,17 @@ test("a failed identification job's 422 names its field like a refused request",
   assert.deepEqual(err.fields, [{ path: ["plant", "armature"], msg: "no armature" }]);
   assert.match(err.message, /plant\.armature: no armature/);
 });
+
+test("a cancelled identification job ends the poll with a JobCancelledError, not a failure", async () => {
+  const self = "/api/identification/jobs/c";
+  answer(202, { id: "c", status: "queued", progress: 0, stage: "queued", urls: { self } });
+  answer(200, { id: "c", status: "cancelled", progress: 0.1, stage: "cancelled", urls: { self } });
+  const jobs = [];
+  const err = await api.runIdentificationJob({}, (f, s, job) => jobs.push(job.id), 1).catch((e) => e);
+  assert.ok(err instanceof api.JobCancelledError && !(err instanceof api.ApiError));
+  assert.deepEqual(jobs, ["c", "c"]); // the job handed to onProgress (the Cancel button's url)
+  answer(202, { id: "c", status: "running", progress: 0.1, stage: "design", urls: { self } });
+  await api.cancelIdentificationJob(self);
+  assert.equal(calls.at(-1).method, "POST");
+  assert.ok(calls.at(-1).url.endsWith(`${self}/cancel`));
+});

@@ -35,3 +35,26 @@ def shoulder_singular_q(
     i = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0][0]
     q2 = brentq(f, grid[i], grid[i + 1], xtol=1e-15)
     return np.array([q1, q2, q3, q4, q5, q6])
+
+
+def elementary_frames(p: ur5core.UR5Params, q: np.ndarray) -> np.ndarray:
+    """``T_base_i``, (7, 4, 4), as products of the elementary motions of the DH convention
+    ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` (not ur5core's fused link transform)."""
+
+    def rot(axis: int, angle: float) -> np.ndarray:
+        i, j = [k for k in range(3) if k != axis]
+        c, s = np.cos(angle), np.sin(angle)
+        R = np.eye(4)
+        R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+        return R
+
+    def trans(axis: int, dist: float) -> np.ndarray:
+        T = np.eye(4)
+        T[axis, 3] = dist
+        return T
+
+    out = [np.eye(4)]
+    for i in range(6):
+        link = rot(2, q[i] + p.theta_offset[i]) @ trans(2, p.d[i])
+        out.append(out[-1] @ link @ trans(0, p.a[i]) @ rot(0, p.alpha[i]))
+    return np.array(out)

@@ -195,3 +195,105 @@ def test_adaptive_laws_refuse_another_geometry():
     odd = P.replace(alpha=np.zeros(6))  # a planar arm: 14 base parameters
     with pytest.raises(InvalidParameterError, match="base parameters"):
         controllers.make("adaptive_slotine_li", model=odd)
+
+
+def test_slotine_li_law_written_out(rng):
+    """tau = Y(q, dq, dq_r, ddq_r) theta_hat + K_D s and d theta_hat/dt = Gamma Y^T s, with
+    dq_r = dqd + Lambda e, ddq_r = ddqd + Lambda (dqd - dq): at theta_hat = the model's base
+    parameters Y theta_hat is M a + C v + g of the model (Pinocchio's CRBA, Coriolis, gravity),
+    and the state derivative is Gamma times the torque's theta_hat-gradient applied to s."""
+    w = np.geomspace(0.1, 10.0, 36)
+    ctrl = controllers.make("adaptive_slotine_li", model=WRONG, lam=4.0, kd=30.0, gamma=0.5,
+                            gamma_weights=w, move_duration=3.0)  # fmt: skip
+    q0 = np.full(6, 0.1)
+    ctrl.reset(q0, np.zeros(6))
+    theta = ctrl.initial_state(q0, np.zeros(6))
+    np.testing.assert_array_equal(theta, base_parameters(WRONG).values)
+    theta[0] += 1.0
+    assert ctrl.initial_state(q0, np.zeros(6))[0] != theta[0]  # a copy each time
+    dyn = RigidBodyModel(WRONG)
+    model, data = dyn.model, dyn.model.createData()
+    traj = ctrl.target.trajectory
+    for t in (0.5, 1.7, 2.9):
+        q, dq = rng.uniform(-1.0, 1.0, 6), rng.uniform(-1.0, 1.0, 6)
+        qd, dqd, ddqd = (np.asarray(x) for x in traj.evaluate(t))
+        v = dqd + 4.0 * (qd - q)
+        a = ddqd + 4.0 * (dqd - dq)
+        s = v - dq
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        Cm = pin.computeCoriolisMatrix(model, data, q, dq).copy()
+        g = pin.computeGeneralizedGravity(model, data, q).copy()
+        z = base_parameters(WRONG).values
+        tau = ctrl.torque(t, q, dq, z)
+        np.testing.assert_allclose(tau, M @ a + Cm @ v + g + 30.0 * s, rtol=1e-9, atol=1e-9)
+        Y = np.column_stack([ctrl.torque(t, q, dq, e) - 30.0 * s for e in np.eye(36)])
+        np.testing.assert_allclose(ctrl.state_derivative(t, q, dq, z), 0.5 * w * (Y.T @ s),
+                                   rtol=1e-9, atol=1e-9 * np.abs(Y.T @ s).max())  # fmt: skip
+        # the same state again (the kept evaluation) and a changed q, dq or t
+        np.testing.assert_array_equal(ctrl.torque(t, q, dq, z), tau)
+        for dt, dqq, ddq in ((0.1, 0, 0), (0, 0.1, 0), (0, 0, 0.1)):
+            want = ctrl._evaluate(t + dt, q + dqq, dq + ddq)
+            got = ctrl._signals(t + dt, q + dqq, dq + ddq)
+            for x, y in zip(got, want, strict=True):
+                np.testing.assert_array_equal(x, y)
+    # A new reference: the evaluation kept from the last run does not hold.
+    t, q, dq = 1.0, np.full(6, 0.2), np.zeros(6)
+    z = base_parameters(WRONG).values
+    before = ctrl.torque(t, q, dq, z)
+    ctrl.reset(q0, np.zeros(6), reference=np.full(6, -0.5))
+    after = ctrl.torque(t, q, dq, z)
+    qd, dqd, ddqd = (np.asarray(x) for x in ctrl.target.trajectory.evaluate(t))
+    v, a = dqd + 4.0 * (qd - q), ddqd + 4.0 * (dqd - dq)
+    want = dyn.rnea_unchecked(q, dq, np.zeros(6)) - dyn.gravity_unchecked(q)  # h(q, dq = 0)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    want = M @ a + want + dyn.gravity_unchecked(q) + 30.0 * (v - dq)
+    np.testing.assert_allclose(after, want, rtol=1e-9, atol=1e-9)
+    assert np.abs(after - before).max() > 1.0
+
+
+def test_adaptive_gravity_law_written_out(rng):
+    """tau = Kp e - Kd dq + Y_g(q) theta_hat, d theta_hat/dt = Gamma Y_g^T (eps e - dq): at
+    the model's theta_hat Y_g theta_hat is the model's gravity; Y_g is the torque's
+    theta_hat-gradient (affine); the batch is the rows one by one; the state Jacobian's
+    velocity part is exact, -Gamma Y_g^T."""
+    w = np.linspace(0.5, 2.0, 36)
+    ctrl = controllers.make("adaptive_gravity", model=WRONG, kp=150.0, kd=9.0, gamma=3.0,
+                            gamma_weights=w, eps=5.0)  # fmt: skip
+    ctrl.reset(np.zeros(6), np.zeros(6))
+    qd = np.array(ctrl.params.qd)
+    z = base_parameters(WRONG).values
+    g = RigidBodyModel(WRONG).gravity
+    Q, dQ = rng.uniform(-1.0, 1.0, (3, 6)), rng.uniform(-1.0, 1.0, (3, 6))
+    for q, dq in zip(Q, dQ, strict=True):
+        tau = ctrl.torque(0.0, q, dq, z)
+        np.testing.assert_allclose(tau, 150.0 * (qd - q) - 9.0 * dq + g(q), rtol=1e-10,
+                                   atol=1e-10)  # fmt: skip
+        Yg = np.column_stack([ctrl.torque(0.0, q, dq, e) - ctrl.torque(0.0, q, dq, 0 * e)
+                              for e in np.eye(36)])  # fmt: skip
+        want = 3.0 * w * (Yg.T @ (5.0 * (qd - q) - dq))
+        np.testing.assert_allclose(ctrl.state_derivative(0.0, q, dq, z), want, rtol=1e-9,
+                                   atol=1e-9 * np.abs(want).max())  # fmt: skip
+        zq, zdq, zz = ctrl.state_jacobian(0.0, q, dq, z)
+        np.testing.assert_allclose(zdq, -3.0 * w[:, None] * Yg.T, rtol=1e-9, atol=1e-12)
+        assert zq.shape == (36, 6) and zz.shape == (36, 36) and not zz.any()
+        _, tdq, tz = ctrl.jacobian(0.0, q, dq, z)
+        np.testing.assert_array_equal(tdq, -9.0 * np.eye(6))
+        np.testing.assert_allclose(tz, Yg, rtol=1e-9, atol=1e-12)
+    Z = np.stack([z, 1.1 * z, 0.9 * z])
+    batch = ctrl.torque(np.zeros(3), Q, dQ, Z)
+    for k in range(3):
+        np.testing.assert_allclose(batch[k], ctrl.torque(0.0, Q[k], dQ[k], Z[k]), rtol=1e-14)
+
+
+def test_adaptive_run_info_names_the_plant_parameters():
+    ctrl = controllers.make("adaptive_gravity", model=WRONG)
+    info = ctrl.run_info(PAYLOAD)["adaptive"]
+    true = base_parameters(PAYLOAD)
+    assert info["n_parameters"] == 36 and info["names"] == list(true.names)
+    np.testing.assert_array_equal(info["theta_hat0"], base_parameters(WRONG).values)
+    np.testing.assert_array_equal(info["theta_plant"], true.values)
+    assert isinstance(info["theta_hat0"], list) and isinstance(info["theta_plant"], list)
+    odd = P.replace(alpha=np.zeros(6))  # another geometry: other base columns
+    assert ctrl.run_info(odd)["adaptive"]["theta_plant"] is None

@@ -8,6 +8,8 @@ by its own DH kinematics.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull, cKDTree
@@ -259,6 +261,17 @@ def test_result_fields_agree(params, rng) -> None:
     np.testing.assert_allclose(gap[free], result.min_distance[free], atol=1e-6)
 
 
+def test_a_result_is_the_dataclass_its_constructor_builds(params, rng) -> None:
+    """collision() sets the fields directly (a frozen __init__ is slow): none may be missing."""
+    for q in (rng.uniform(-PI, PI, 6), rng.uniform(-PI, PI, (2, 6))):
+        result = col.collision(params, q, margin=0.01)
+        fields = {f.name: getattr(result, f.name) for f in dataclasses.fields(col.Collision)}
+        assert set(fields) <= set(vars(result))
+        built = col.Collision(**fields)
+        assert built == result and repr(built) == repr(result)
+        np.testing.assert_allclose(built.distances, result.distances, rtol=0, atol=1e-9)
+
+
 def test_robot_method_is_the_module_function(params) -> None:
     robot = ur5core.UR5()
     env = Environment(floor_z=0.1)
@@ -292,3 +305,11 @@ def test_robot_method_is_the_module_function(params) -> None:
 def test_bad_input_is_a_ur5error(params, call) -> None:
     with pytest.raises(ur5core.UR5Error):
         call(params)
+
+
+@pytest.mark.parametrize("shape", [(0,), (2, 0)])
+def test_an_empty_batch_has_empty_results_of_its_shape(params, shape) -> None:
+    """Like numpy: no configurations, no pairs (nested empty lists of the batch shape)."""
+    out = col.collision(params, np.zeros((*shape, 6)))
+    assert out.colliding.shape == out.min_distance.shape == shape
+    assert out.pairs == np.empty(shape).tolist()

@@ -13,7 +13,7 @@ import pytest
 import ur5core
 from ur5core import clearance
 from ur5core.collision import FLOOR, Box, Environment
-from ur5core.errors import UR5Error
+from ur5core.errors import InvalidParameterError, UR5Error
 from ur5core.trajectory import cartesian_dls, joint_trajectory
 
 from .collision_reference import lowest_moving_vertex, mesh_vertices, transform, urdf_mesh_poses
@@ -97,29 +97,109 @@ def test_collision_free_must_be_a_boolean(robot) -> None:
 
 
 def test_lever_arms_bound_every_mesh_vertex_around_its_joint_axis(meshes, rng) -> None:
-    """R_j: no vertex of the links moved by joint j is farther from that joint's axis."""
+    """R_jb: no vertex of link b is farther from the axis of a joint j <= b that moves it."""
     R = clearance.lever_arms(ur5core.UR5Params())
     links = list(meshes)  # base_link, shoulder_link, ... wrist_3_link
+    assert R.shape == (7, 6) and np.all(R[0] == 0.0) and np.all(R >= 0.0)
     for q in rng.uniform(-PI, PI, (20, 6)):
         poses = urdf_mesh_poses(q)
         F = ur5core.UR5().frames(q)  # DH frames: joint j turns about z of frame j-1
         for j in range(1, 7):
             o, z = F[j - 1][:3, 3], F[j - 1][:3, 2]
-            for link in links[j:]:
+            for b, link in enumerate(links):
                 P = transform(poses[link], meshes[link]) - o
                 radial = np.linalg.norm(P - np.outer(P @ z, z), axis=1)
-                assert radial.max() <= R[j - 1] + 1e-9, (j, link)
+                if b >= j:
+                    assert radial.max() <= R[b, j - 1] + 1e-9, (j, link)
+                else:
+                    assert R[b, j - 1] == 0.0
 
 
-def test_distance_changes_no_faster_than_the_bound(robot, rng) -> None:
-    R = clearance.lever_arms(robot.params)
-    for _ in range(3):
-        a, b = rng.uniform(-PI, PI, (2, 6))
-        Q = a + np.linspace(0, 1, 400)[:, None] * (b - a)
-        d = robot.collision(Q).min_distance
-        step = 2 * np.abs(np.diff(Q, axis=0)) @ R
-        assert np.all(np.abs(np.diff(d)) <= step + 2e-5)  # GJK's tolerance
-        assert np.max(np.abs(np.diff(d))) < 0.05  # continuous: no jump between samples
+BOX_ENV = Environment(boxes=(Box((0.4, 0.4, 0.1), (-0.5, -0.1, 0.2), name="table"),))
+
+
+def random_paths(rng, n_paths, n_samples, span):
+    """(n_paths, n_samples, 6) straight joint-space paths from uniform starts, each joint
+    moving up to ``span`` [rad]."""
+    a = rng.uniform(-PI, PI, (n_paths, 1, 6))
+    step = rng.uniform(-span, span, (n_paths, 1, 6))
+    return a + np.linspace(0.0, 1.0, n_samples)[:, None] * step
+
+
+def test_each_pair_moves_no_faster_than_its_reach_bound(robot, rng) -> None:
+    """Every pair's distance (self, floor, box) moves by at most ``sum_{j in J} R_jb |dq_j|``
+    between samples, with J the joints between the pair's bodies (2..b for the floor)."""
+    motion = None
+    for Q in random_paths(rng, 3, 400, 2 * PI):
+        c = robot.collision(Q, BOX_ENV)
+        motion = motion or clearance.pair_motion(robot.params, c.pair_names)
+        step = np.abs(np.diff(Q, axis=0)) @ motion.reach.T  # (n - 1, P)
+        assert np.all(np.abs(np.diff(c.distances, axis=0)) <= step + 2e-5)  # GJK's tolerance
+        assert np.all(np.abs(np.diff(c.min_distance)) <= step.max(axis=1) + 2e-5)
+    # joint 1 alone: every floor distance stays, the box pairs do not
+    Q = np.zeros((50, 6)) + rng.uniform(-PI, PI, 6)
+    Q[:, 0] = np.linspace(0.0, 2.0, 50)
+    c = robot.collision(Q, BOX_ENV)
+    floor = [m for m, (_, other) in enumerate(c.pair_names) if other == FLOOR]
+    box = [m for m, (_, other) in enumerate(c.pair_names) if other == "table"]
+    D = c.distances
+    np.testing.assert_allclose(D[:, floor], np.broadcast_to(D[:1, floor], (50, 6)), atol=1e-12)
+    assert np.ptp(D[:, box], axis=0).max() > 0.1
+    assert np.all(motion.reach[floor, 0] == 0.0) and np.all(motion.joints[floor, 0] == 0.0)
+
+
+def test_the_local_bound_holds_and_is_tighter_near_contact(robot, rng) -> None:
+    """From sample 0 of a path, every pair's distance at sample k is at least ``d_0 - (w +
+    d_0)(exp(Theta) - 1)`` where that is positive (``Theta`` the pair's joint motion), on
+    short random paths; and it is often tighter than the reach bound."""
+    Q = random_paths(rng, 60, 30, 0.25).reshape(-1, 6)
+    c = robot.collision(Q, BOX_ENV)
+    motion = clearance.pair_motion(robot.params, c.pair_names)
+    d = c.distances.reshape(60, 30, -1)
+    dq = np.abs(Q.reshape(60, 30, 6) - Q.reshape(60, 30, 6)[:, :1])  # straight: |q_k - q_0|
+    theta = dq @ motion.joints.T
+    d0 = d[:, :1]
+    local = d0 - (motion.local + np.maximum(d0, 0.0)) * np.expm1(theta)
+    reach = d0 - dq @ motion.reach.T
+    applies = (local > 0.0) & (theta < 1.0)
+    assert np.all(d[applies] >= local[applies] - 2e-5)
+    assert np.all(d >= reach - 2e-5)
+    tighter = applies & (local > reach + 0.01)
+    assert tighter.sum() > 0.1 * applies.sum() > 100  # not vacuous
+
+
+def test_two_sided_is_the_smallest_of_the_larger_line_over_the_interval(rng) -> None:
+    """``_two_sided`` against a fine scan of ``max(bi - si y, bj - sj (x - y))`` over y."""
+    n = 500
+    bi, bj = rng.normal(0.0, 0.1, n), rng.normal(0.0, 0.1, n)
+    si, sj = rng.uniform(0.01, 2.0, n), rng.uniform(0.01, 2.0, n)
+    x = rng.exponential(0.1, n) * (rng.uniform(size=n) < 0.9)  # some intervals at rest
+    got = clearance._two_sided(bi, bj, si, sj, x)
+    y = x[:, None] * np.linspace(0.0, 1.0, 20001)
+    scan = np.maximum(bi[:, None] - si[:, None] * y, bj[:, None] - sj[:, None] * (x[:, None] - y))
+    want = scan.min(axis=1)
+    resolution = (si + sj) * x / 20000
+    assert np.all(got <= want + 1e-12)
+    assert np.all(got >= want - resolution - 1e-12)
+
+
+def test_interval_bounds_certify_every_sample_between(robot, rng) -> None:
+    """The walk's bound over an interval between two checked samples is at most the smallest
+    distance of the samples between (checked here on every sample), on random paths with
+    fast and slow stretches, near and far from contact, with a box."""
+    for path in random_paths(rng, 4, 600, 1.5):
+        Q = path[np.sort(rng.integers(0, 600, 600))]  # repeated samples: the arm at rest
+        idx = np.unique(np.concatenate([[0, 599], rng.integers(0, 600, 40)]))
+        i, j = idx[:-1], idx[1:]
+        i, j = i[j - i >= 2], j[j - i >= 2]
+        c = robot.collision(Q, BOX_ENV)
+        motion = clearance.pair_motion(robot.params, c.pair_names)
+        A = np.concatenate([np.zeros((1, 6)), np.cumsum(np.abs(np.diff(Q, axis=0)), axis=0)])
+        lb = clearance._interval_bounds(c.bounds[i], c.bounds[j], A[j] - A[i], motion)
+        d = c.min_distance
+        truth = np.array([d[a + 1 : b].min() for a, b in zip(i, j, strict=True)])
+        assert np.all(lb <= truth + 2e-5)
+        assert np.any(lb > truth - 0.02)  # some are close
 
 
 def dense(robot, Q, env=None):
@@ -156,6 +236,47 @@ def test_path_clearance_matches_checking_every_sample(robot, name, qf, env) -> N
     assert d.min() - 2e-5 <= got.min_distance <= d.min() + got.tol
     assert got.lower_bound <= d.min() + 2e-5
     assert got.checked < got.n_samples == t.size  # the bound saved work
+
+
+def _other_arm() -> ur5core.UR5:
+    """Another DH table: longer upper arm and forearm, other offsets, a skewed wrist."""
+    p = ur5core.UR5Params()
+    a, d, alpha = p.a.copy(), p.d.copy(), p.alpha.copy()
+    a[1:3] *= 1.15
+    d[[0, 3, 4]] += [0.03, -0.02, 0.015]
+    alpha[3] += 0.1
+    return ur5core.UR5(p.replace(a=a, d=d, alpha=alpha))
+
+
+@pytest.mark.parametrize("arm", ["default", "other DH table"])
+@pytest.mark.parametrize("margin", [0.0, 0.005])
+@pytest.mark.parametrize("env", [None, BOX_ENV, Environment(floor_z=-0.2)], ids=str)
+def test_path_clearance_of_random_paths_matches_checking_every_sample(robot, rng, env, margin, arm):
+    """Random smooth paths from near the upright pose (self, floor and box contacts in any
+    order; some never collide): the first colliding sample, its pairs and the minimum as
+    checking every sample says, on the UR5 and on an arm of another DH table (the walk's
+    tables are built from it); some samples are walked on their floor distances alone."""
+    robot = robot if arm == "default" else _other_arm()
+    later = floor_only = 0
+    for _ in range(12):
+        a = UPRIGHT + rng.uniform(-0.5, 0.5, 6)  # free at the start: contacts come later
+        b, c = rng.uniform(-PI, PI, (2, 6))
+        s = np.linspace(0.0, 1.0, 500)[:, None]
+        Q = (1 - s) ** 2 * a + 2 * s * (1 - s) * b + s**2 * c  # a quadratic Bezier curve
+        got = robot.path_clearance(Q, env, margin=margin)
+        full = robot.collision(Q, env, margin=margin)
+        d = full.min_distance
+        hits = np.flatnonzero(d < margin)
+        assert got.first_contact == (hits[0] if hits.size else None)
+        if hits.size:
+            assert got.contact_pairs == full.pairs[hits[0]]
+            assert got.contact_distance == pytest.approx(d[hits[0]], abs=2e-5)
+            later += bool(hits[0] > 0)
+        assert d.min() - 2e-5 <= got.min_distance <= d.min() + got.tol
+        assert got.lower_bound <= d.min() + 2e-5
+        floor_only += got.floor_checked
+    assert later >= 6  # not vacuous: most paths meet something on the way
+    assert floor_only > 0  # the floor pairs' own walk ran
 
 
 def test_path_clearance_of_a_cartesian_move_to_the_floor(robot) -> None:
@@ -224,3 +345,14 @@ def test_a_run_in_free_space_has_no_contact_event() -> None:
 def test_environment_option_is_checked() -> None:
     with pytest.raises(UR5Error, match="environment"):
         ur5core.scenarios.run("4.1.2", duration=0.1, environment={"floor_z": 0.0})
+
+
+@pytest.mark.parametrize(
+    "pair",
+    [("wrist_3_link", "shoulder_link"), ("forearm_link", "forearm_link"), ("nope", "floor")],
+)
+def test_pair_motion_refuses_a_pair_it_would_bound_wrongly(robot, pair) -> None:
+    """A reversed link pair would get no joints between its links (a distance that never
+    changes: a contact skipped); an unknown first name has no joints at all."""
+    with pytest.raises(InvalidParameterError, match=r"pair_names\[1\]"):
+        clearance.pair_motion(robot.params, (("base_link", "floor"), pair))

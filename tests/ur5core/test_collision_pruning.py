@@ -18,6 +18,7 @@ import pytest
 import ur5core
 from ur5core import collision as col
 from ur5core import ik, kinematics
+from ur5core._collision_bounds import capsule_box_bounds, segment_distances
 from ur5core._collision_check import GJK_TOLERANCE, link_capsules
 from ur5core.collision import FLOOR, LINK_NAMES, Box, Environment
 
@@ -144,3 +145,59 @@ def test_capsules_contain_every_hull_vertex() -> None:
         t = np.clip((V - a) @ d / max(d @ d, 1e-300), 0.0, 1.0)
         assert np.linalg.norm(V - (a + t[:, None] * d), axis=1).max() <= r
         assert r < 0.6 * np.linalg.norm(V.max(axis=0) - V.min(axis=0))  # not a loose sphere
+
+
+@pytest.mark.parametrize("name", list(ENVIRONMENTS))
+def test_one_configuration_per_call_equals_every_pair_by_coal(params, configurations, name) -> None:
+    """A few configurations take coal's bounds (one computeDistances each), a batch numpy's:
+    both agree with coal on every pair, closest pair and witness points included."""
+    env, Q = ENVIRONMENTS[name], configurations[::10]
+    names, D = all_pairs(params, Q, env)
+    batch = col.collision(params, Q, env, margin=0.005)
+    for n, q in enumerate(Q):
+        one = col.collision(params, q, env, margin=0.005)
+        assert float(one.min_distance) == pytest.approx(D[n].min(), abs=1e-9)
+        assert D[n, int(one.closest)] == pytest.approx(D[n].min(), abs=1e-9)
+        hit = [m for m in np.argsort(D[n], kind="stable") if D[n, m] < 0.005]
+        assert one.pairs == tuple(names[m] for m in hit or [int(np.argmin(D[n]))])
+        assert (one.bounds <= D[n] + 1e-9).all()
+        if int(one.closest) == int(batch.closest[n]):  # a tie may pick either pair
+            np.testing.assert_allclose(one.witness, batch.witness[n], atol=1e-6)
+
+
+def _capsule_transform(p: np.ndarray, q: np.ndarray) -> tuple[coal.Transform3s, float]:
+    """The pose of coal's capsule (along its z) between p and q, and its length."""
+    axis = q - p
+    length = float(np.linalg.norm(axis))
+    z = axis / length
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    return coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), 0.5 * (p + q)), length
+
+
+def test_closed_form_bounds_against_coal_capsules_and_boxes() -> None:
+    """The numpy bounds: capsule/capsule equals coal's capsule distance, capsule/box never
+    exceeds coal's (GJK/EPA to 1e-10), apart and penetrating."""
+    rng = np.random.default_rng(7)
+    n = 600
+    p1, q1, p2, q2 = (rng.normal(size=(n, 3)) * 0.2 for _ in range(4))
+    q2[:100] = p2[:100] + (q1[:100] - p1[:100]) * 0.7  # parallel segments
+    r1, r2 = rng.uniform(0.01, 0.1, n), rng.uniform(0.01, 0.1, n)
+    half = rng.uniform(0.01, 0.3, (n, 3))
+    seg = segment_distances(p1, q1, p2, q2)
+    box = capsule_box_bounds(p1, q1, r1, half)
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
+    caps, boxes = np.empty(n), np.empty(n)
+    for k in range(n):
+        T1, l1 = _capsule_transform(p1[k], q1[k])
+        T2, l2 = _capsule_transform(p2[k], q2[k])
+        c1 = coal.Capsule(r1[k], l1)
+        caps[k] = coal.distance(c1, T1, coal.Capsule(r2[k], l2), T2, request, coal.DistanceResult())
+        boxes[k] = coal.distance(
+            c1, T1, coal.Box(*(2 * half[k])), coal.Transform3s(), request, coal.DistanceResult()
+        )
+    np.testing.assert_allclose(seg - r1 - r2, caps, rtol=0, atol=1e-12)
+    assert (caps < 0).sum() > 50 and (boxes < 0).sum() > 50, "penetrating cases are tested"
+    assert (box <= boxes + 1e-9).all()
+    assert np.median(boxes - box) < 0.05  # and not uselessly loose

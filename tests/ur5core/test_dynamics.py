@@ -11,10 +11,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import ur5core
-from ur5core import kinematics
-from ur5core.dynamics import FRICTION_EPS, RigidBodyModel
+from ur5core import dynamics, kinematics
+from ur5core.dynamics import FRICTION_EPS, RigidBodyModel, build_model
 
-from .helpers import RZ_PI, random_states
+from .helpers import RZ_PI, elementary_frames, random_states
 
 P = ur5core.UR5Params()
 
@@ -234,6 +234,14 @@ def test_friction_enters_inverse_and_forward_dynamics(rng):
         np.testing.assert_allclose(model.aba_unchecked(q[k], dq[k], tau[k]), ddq[k], atol=1e-9)
         np.testing.assert_allclose(model.inverse_dynamics(q[k], dq[k], ddq[k]), tau[k], atol=1e-10)
         np.testing.assert_allclose(model.forward_dynamics(q[k], dq[k], tau[k]), ddq[k], atol=1e-9)
+        np.testing.assert_allclose(
+            model.nle_unchecked(q[k], dq[k]) - plain.nle_unchecked(q[k], dq[k]),
+            tau_f[k],
+            atol=1e-10,
+        )
+        np.testing.assert_allclose(
+            model.nonlinear_effects(q[k], dq[k]), plain.nonlinear_effects(q[k], dq[k]) + tau_f[k]
+        )
     # friction is dissipative
     assert np.all(np.einsum("ni,ni->n", tau_f, dq) >= 0)
 
@@ -259,6 +267,23 @@ def test_friction_follows_the_documented_law(rng):
     np.testing.assert_allclose(share[:3], [0.7616, 0.9993, -0.7616], atol=1e-4)
     np.testing.assert_array_equal(share[3:], [0.0, 1.0, -1.0])
     np.testing.assert_array_equal(RigidBodyModel(P).friction(dq), np.zeros_like(dq))
+
+
+def test_one_kind_of_friction_alone_enters_the_dynamics(rng):
+    """Viscous friction alone, then Coulomb friction alone: each model has friction, and its
+    inverse dynamics is the rigid one plus ``fv dq`` or ``fc tanh(dq / 0.01)`` (the module's
+    law written out), on the batch and the single-configuration paths."""
+    q, dq, ddq = random_states(rng, 5)
+    rigid = RigidBodyModel(P).inverse_dynamics(q, dq, ddq)
+    fv = np.array([0.5, 0.4, 0.3, 0.2, 0.1, 0.05])
+    fc = np.array([2.0, 2.0, 1.5, 0.5, 0.5, 0.3])
+    cases = (("friction_viscous", fv, fv * dq), ("friction_coulomb", fc, fc * np.tanh(dq / 1e-2)))
+    for kind, coefficients, law in cases:
+        model = RigidBodyModel(P.replace(**{kind: coefficients}))
+        assert model.has_friction, kind
+        np.testing.assert_allclose(model.inverse_dynamics(q, dq, ddq) - rigid, law, atol=1e-10)
+        single = model.inverse_dynamics(q[0], dq[0], ddq[0])
+        np.testing.assert_allclose(single - rigid[0], law[0], atol=1e-10)
 
 
 def test_friction_slope_against_finite_differences(rng):
@@ -362,6 +387,66 @@ def test_model_joint_axes_match_urdf_chain(dyn, rng, urdf_model):
         np.testing.assert_allclose(R @ J_ours, J_urdf, rtol=0, atol=1e-9)
 
 
+def test_model_frames_are_the_dh_frames_and_limits_the_params(rng):
+    """``build_model``: joints ``joint1..6``, frames ``link1..6`` and ``flange`` at DH frames
+    1..6 (the collision check reads ``link{i}``), joint offsets included; the model carries
+    the description's limits and armature."""
+    p = P.replace(
+        theta_offset=[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
+        armature=[0.3, 0.2, 0.1, 0.05, 0.04, 0.03],
+        q_min=[-3.0, -2.0, -1.0, -4.0, -5.0, -6.0],
+        q_max=[3.0, 2.5, 1.5, 4.0, 5.0, 6.0],
+        dq_max=[1.0, 1.1, 1.2, 1.3, 1.4, 1.5],
+        tau_max=[100.0, 90.0, 80.0, 20.0, 15.0, 10.0],
+    )
+    model = build_model(p)
+    data = model.createData()
+    assert [model.names[j] for j in range(1, 7)] == [f"joint{i}" for i in range(1, 7)]
+    for q in rng.uniform(-np.pi, np.pi, (4, 6)):
+        F = elementary_frames(p, q)
+        pin.framesForwardKinematics(model, data, q)
+        for i in range(1, 7):
+            T = data.oMf[model.getFrameId(f"link{i}")].homogeneous
+            np.testing.assert_allclose(T, F[i], atol=1e-12, err_msg=f"link{i}")
+        np.testing.assert_allclose(
+            data.oMf[model.getFrameId("flange")].homogeneous, F[6], atol=1e-12
+        )
+    np.testing.assert_array_equal(model.armature, p.armature)
+    np.testing.assert_array_equal(model.lowerPositionLimit, p.q_min)
+    np.testing.assert_array_equal(model.upperPositionLimit, p.q_max)
+    np.testing.assert_array_equal(model.velocityLimit, p.dq_max)
+    np.testing.assert_array_equal(model.effortLimit, p.tau_max)
+    np.testing.assert_array_equal(model.gravity.linear, p.gravity)
+    np.testing.assert_array_equal(model.gravity.angular, 0.0)
+
+
+def test_fresh_array_probe_and_copying_wrapper(dyn, rng):
+    """The import-time probe says what this Pinocchio does, checked here directly on the
+    UR5 model: a result kept from one call is unchanged by the next; the copying wrapper
+    (used when it is not) returns an equal, separate array."""
+    model, data = dyn.model, dyn.model.createData()
+    (q1, q2), (v1, v2), (a1, a2) = random_states(rng, 2)
+    calls = [
+        lambda q, v, a: pin.crba(model, data, q),
+        lambda q, v, a: pin.rnea(model, data, q, v, a),
+        lambda q, v, a: pin.aba(model, data, q, v, a),
+        lambda q, v, a: pin.computeGeneralizedGravity(model, data, q),
+        lambda q, v, a: pin.nonLinearEffects(model, data, q, v),
+        lambda q, v, a: pin.computeCoriolisMatrix(model, data, q, v),
+    ]
+    fresh = True
+    for call in calls:
+        first = call(q1, v1, a1)
+        kept = np.array(first, copy=True)
+        call(q2, v2, a2)
+        fresh = fresh and bool(np.array_equal(first, kept))
+    assert dynamics._returns_fresh_arrays() is fresh
+    x = np.arange(6.0)
+    out = dynamics._copying(lambda y: y)(x)
+    assert out is not x and not np.shares_memory(out, x)
+    np.testing.assert_array_equal(out, x)
+
+
 # -- model variants ----------------------------------------------------------------------------
 
 
@@ -451,6 +536,26 @@ def test_bad_input_raises_ur5error(dyn, bad):
             args[pos] = bad
             with pytest.raises(ur5core.UR5Error):
                 getattr(dyn, name)(*args)
+
+
+def test_bad_input_errors_name_the_argument(dyn):
+    """Each method's error names the argument that is wrong (q, dq, ddq or tau)."""
+    signatures = {
+        "mass_matrix": ("q",), "gravity": ("q",), "potential_energy": ("q",),
+        "flange_pose": ("q",), "friction": ("dq",), "friction_slope": ("dq",),
+        "coriolis": ("q", "dq"), "nonlinear_effects": ("q", "dq"),
+        "kinetic_energy": ("q", "dq"), "inverse_dynamics": ("q", "dq", "ddq"),
+        "forward_dynamics": ("q", "dq", "tau"),
+    }  # fmt: skip
+    for method, names in signatures.items():
+        for pos, name in enumerate(names):
+            args = [np.zeros(6)] * len(names)
+            # a list takes the checked path, a (6,) float64 array the fast one
+            for bad in ([0.0, np.nan, 0.0, 0.0, 0.0, 0.0], np.array([0.0, 0.0, 0.0, np.inf, 0, 0])):
+                args[pos] = bad
+                with pytest.raises(ur5core.NonFiniteError, match=rf"^{name} must be finite"):
+                    getattr(dyn, method)(*args)
+    assert dyn.params is P
 
 
 def test_huge_but_finite_input_is_accepted(dyn):

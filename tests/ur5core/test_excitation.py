@@ -45,19 +45,16 @@ def test_default_design_keeps_the_ur5_limits_and_is_collision_free(default_desig
     assert hits.min_distance.min() > 0 and d.min_clearance > 0
 
 
-def test_default_design_beats_the_median_random_trajectory(default_design):
-    """The issue's goal is >= 10x; measured: ~8x (462 / 59, see docs/reproduction.md). What
-    limits it: a Coulomb column is at most 1 against gravity columns of ~15 N m per kg m
-    (cond >= 16 for any trajectory in SI units) and the collision-free random draws are
-    better than unconstrained ones (median 630 without the collision check)."""
+def test_default_design_beats_the_median_random_trajectory_tenfold(default_design):
+    """The issue's goal, >= 10x (measured: 28x, 1106 / 39, see docs/reproduction.md). The
+    reference is the median of nine collision-free random draws of the design's family
+    (6 harmonics, 20 s) and bounds, not the design's own comparison draws."""
     d = default_design
+    assert (d.trajectory.harmonics, d.trajectory.period) == (6, 20.0)
     cond = _svd_condition(d.trajectory)
     np.testing.assert_allclose(cond, d.condition, rtol=1e-6)  # the eigenvalue path agrees
     median = float(np.median(random_conditions(d)))
-    assert median / cond >= 5.0, (cond, median)
-    if median / cond < 10.0:
-        pytest.xfail(f"optimized {cond:.0f} vs random median {median:.0f}: "
-                     f"{median / cond:.1f}x, goal 10x")  # fmt: skip
+    assert median / cond >= 10.0, (cond, median)
 
 
 @pytest.mark.parametrize("floor_z", [0.0, -0.3, 0.2])
@@ -90,3 +87,18 @@ def test_no_floor_means_no_floor_constraint():
     x = np.zeros(6 * 7)
     x[:6] = [0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0]  # q0 first (FourierTrajectory.to_vector)
     np.testing.assert_allclose(lowered[0]["fun"](x) - default[0]["fun"](x), 0.5, atol=1e-12)
+
+
+def test_default_design_beats_random_trajectories_of_the_shorter_family_too(default_design):
+    """The 6-harmonic, 20 s family also makes its own random draws worse (a slow harmonic
+    scaled down by the position window moves less), so the design is compared with random
+    draws of the 3-harmonic, 10 s family of the same bounds as well: still >= 10x (measured
+    462 / 39, 12x). The optimized design is better, not only its comparison."""
+    import dataclasses
+
+    from ur5core.identification.fourier import FourierTrajectory
+
+    d = default_design
+    other = FourierTrajectory(d.trajectory.q0, np.zeros((6, 3)), np.zeros((6, 3)), 10.0)
+    median = float(np.median(random_conditions(dataclasses.replace(d, trajectory=other))))
+    assert median / _svd_condition(d.trajectory) >= 10.0, median

@@ -89,6 +89,31 @@ def test_io_fbl_damped_inverse_near_a_singularity(robot: ur5core.UR5) -> None:
     np.testing.assert_allclose(batch[1], single, rtol=0, atol=1e-9 * scale)
 
 
+def test_io_fbl_undamped_away_from_singularities(robot: ur5core.UR5) -> None:
+    """Away from singularities (s_min well above the threshold, so mu = 0) both paths equal
+    the formula with J's plain inverse; and just below the threshold the single path's
+    damping is back (the same formula with mu > 0)."""
+    q_start = np.array([0.2, -1.1, 1.3, -0.4, 0.6, 0.3])
+    rng = np.random.default_rng(11)
+    for threshold in (0.02, None):
+        q = q_start + rng.uniform(-0.2, 0.2, 6)
+        dq = rng.uniform(-0.5, 0.5, 6)
+        s_min = np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1]
+        # None: a threshold just above s_min, where 1 / |J^-1|_F < eps (damping on)
+        eps = 1.01 * s_min if threshold is None else threshold
+        ctrl = C.make("io_fbl", damping=0.3, singular_threshold=eps)
+        ctrl.reset(q_start, np.zeros(6))
+        p_d = np.asarray(ctrl.params.p_d, dtype=float)
+        R_d = robot.fk(q_start)[:3, :3]
+        expected = _io_fbl_reference(robot, q, dq, p_d, R_d, ctrl.params.kp, ctrl.params.kd,
+                                     0.3, eps)  # fmt: skip
+        single = ctrl.torque(0.0, q, dq, np.zeros(0))
+        batch = ctrl.torque(np.zeros(1), q[None], dq[None], np.zeros((1, 0)))[0]
+        scale = np.max(np.abs(expected))
+        np.testing.assert_allclose(single, expected, rtol=0, atol=1e-6 * scale)
+        np.testing.assert_allclose(batch, single, rtol=0, atol=1e-9 * scale)
+
+
 def test_zero_order_hold_applies_the_law_of_the_sample_instant(robot: ur5core.UR5) -> None:
     """With ``control_rate`` the torque is the law evaluated at the last sample instant
     ``t_k = floor(t f_c) / f_c`` on the state at ``t_k``, held until the next sample."""

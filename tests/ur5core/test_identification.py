@@ -43,7 +43,9 @@ def relative_error(est: np.ndarray, true: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def design() -> idn.Excitation:
-    return idn.excitation(harmonics=3, n_samples=30, max_iterations=20, n_random=3, seed=1)
+    return idn.excitation(
+        harmonics=3, period=10.0, n_samples=30, max_iterations=20, n_random=3, seed=1
+    )
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 import ur5core
 from ur5core import kinematics
 
-from .helpers import RZ_PI
+from .helpers import RZ_PI, elementary_frames
 
 
 def _skew_to_vec(W: np.ndarray) -> np.ndarray:
@@ -89,29 +89,6 @@ def test_jacobian_matches_report_closed_form(robot, rng) -> None:
         )
 
 
-def _elementary_frames(p: ur5core.UR5Params, q: np.ndarray) -> np.ndarray:
-    """``T_base_i``, (7, 4, 4), as products of the elementary motions of the DH convention
-    ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` (not ur5core's fused link transform)."""
-
-    def rot(axis: int, angle: float) -> np.ndarray:
-        i, j = [k for k in range(3) if k != axis]
-        c, s = np.cos(angle), np.sin(angle)
-        R = np.eye(4)
-        R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-        return R
-
-    def trans(axis: int, dist: float) -> np.ndarray:
-        T = np.eye(4)
-        T[axis, 3] = dist
-        return T
-
-    out = [np.eye(4)]
-    for i in range(6):
-        link = rot(2, q[i] + p.theta_offset[i]) @ trans(2, p.d[i])
-        out.append(out[-1] @ link @ trans(0, p.a[i]) @ rot(0, p.alpha[i]))
-    return np.array(out)
-
-
 def test_generic_dh_fallback_matches_closed_form(rng) -> None:
     """A table without the UR layout takes the DH-product path; on the UR table both agree."""
     p = ur5core.UR5Params()
@@ -126,7 +103,7 @@ def test_generic_dh_fallback_matches_closed_form(rng) -> None:
         alpha=[np.pi / 2, 0.1, 0.0, np.pi / 2, -np.pi / 2, 0.0],
         theta_offset=[0.3, -0.2, 0.1, 0.5, -0.4, 0.7],
     )
-    T = np.array([_elementary_frames(p2, q)[6] for q in qs])
+    T = np.array([elementary_frames(p2, q)[6] for q in qs])
     np.testing.assert_allclose(kinematics.fk(p2, qs), T, atol=1e-14)
     np.testing.assert_allclose(kinematics.frames(p2, qs)[:, 6], T, atol=1e-14)
 
@@ -147,10 +124,48 @@ def test_theta_offset_is_added_to_q(rng) -> None:
 def test_frames_chain_the_dh_transforms(robot, rng) -> None:
     qs = rng.uniform(-np.pi, np.pi, size=(7, 6))
     F = robot.frames(qs)
-    ref = np.array([_elementary_frames(robot.params, q) for q in qs])
+    ref = np.array([elementary_frames(robot.params, q) for q in qs])
     np.testing.assert_allclose(F[:, 0], np.broadcast_to(np.eye(4), (7, 4, 4)))
     for i in range(6):
         np.testing.assert_allclose(F[:, i + 1], ref[:, i + 1], atol=1e-14)
+
+
+@pytest.mark.parametrize("table", ["ur5", "generic"])
+def test_frame_axes_are_the_elementary_dh_frames(rng, table: str) -> None:
+    """The (3, N) axes of the batched laws: the elementary DH product's columns, on the UR5
+    table and on one with every a, d and alpha nonzero (no term left out)."""
+    p = ur5core.UR5Params()
+    if table == "generic":
+        p = p.replace(
+            a=[0.05, -0.4, -0.3, 0.02, -0.03, 0.04],
+            d=[0.1, 0.02, -0.03, 0.1, 0.09, 0.08],
+            alpha=[1.2, 0.3, -0.7, np.pi / 2, -2.0, 0.5],
+            theta_offset=[0.3, -0.2, 0.1, 0.5, -0.4, 0.7],
+        )
+    qs = rng.uniform(-np.pi, np.pi, size=(30, 6))
+    x_e, y_e, z, o = kinematics.frame_axes_unchecked(p, qs)
+    ref = np.array([elementary_frames(p, q) for q in qs])  # (N, 7, 4, 4)
+    assert z.shape == o.shape == (7, 3, 30) and x_e.shape == y_e.shape == (3, 30)
+    np.testing.assert_allclose(z, ref[:, :, :3, 2].transpose(1, 2, 0), atol=1e-14)
+    np.testing.assert_allclose(o, ref[:, :, :3, 3].transpose(1, 2, 0), atol=1e-14)
+    np.testing.assert_allclose(x_e, ref[:, 6, :3, 0].T, atol=1e-14)
+    np.testing.assert_allclose(y_e, ref[:, 6, :3, 1].T, atol=1e-14)
+
+
+@pytest.mark.parametrize("table", ["ur5", "generic"])
+def test_flange_positions_are_the_elementary_dh_origins(rng, table: str) -> None:
+    """The output grid's flange positions: the elementary DH product's translation, on the
+    UR5 table with joint offsets (the closed form) and on a non-UR table (the fallback),
+    over more rows than one chunk of the closed form."""
+    p = ur5core.UR5Params().replace(theta_offset=[0.3, -0.2, 0.1, 0.5, -0.4, 0.7])
+    if table == "generic":
+        p = p.replace(a=[0.05, -0.4, -0.3, 0.02, -0.03, 0.04], alpha=[1.2, 0.3, -0.7, 1, -2, 0.5])
+    qs = rng.uniform(-2 * np.pi, 2 * np.pi, size=(kinematics.FK_CHUNK + 3, 6))
+    pos = kinematics.flange_positions_unchecked(p, qs)
+    assert pos.shape == (qs.shape[0], 3)
+    rows = np.arange(0, qs.shape[0], 97)
+    ref = np.array([elementary_frames(p, q)[6, :3, 3] for q in qs[rows]])
+    np.testing.assert_allclose(pos[rows], ref, rtol=0, atol=1e-14)
 
 
 def test_large_batch_is_consistent(robot, rng) -> None:
@@ -187,3 +202,97 @@ def test_bad_input_raises(robot, fn) -> None:
         f([0, 0, 0, np.inf, 0, 0])
     with pytest.raises(ur5core.ShapeError):
         f("not a number")
+
+
+def _fd_jacobian(T_of_q, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """The geometric Jacobian [v; w] of a pose function by central differences."""
+    J = np.empty((6, 6))
+    R = T_of_q(q)[:3, :3]
+    for i in range(6):
+        dq = np.zeros(6)
+        dq[i] = h
+        Tp, Tm = T_of_q(q + dq), T_of_q(q - dq)
+        J[:3, i] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+        J[3:, i] = _skew_to_vec((Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ R.T)
+    return J
+
+
+_UR = ur5core.UR5Params()
+
+
+def _with(name: str, index: int, value: float) -> ur5core.UR5Params:
+    values = getattr(_UR, name).copy()
+    values[index] = value
+    return _UR.replace(**{name: values})
+
+
+# Each table breaks one condition of the UR layout (alpha, a1 = a4 = a5 = a6 = 0, d2 = d3 = 0).
+OFF_LAYOUT = {
+    "alpha1": _with("alpha", 0, np.pi / 2 + 0.3),
+    "alpha2": _with("alpha", 1, 0.2),
+    "alpha4": _with("alpha", 3, np.pi / 2 - 0.25),
+    "alpha5": _with("alpha", 4, -np.pi / 2 + 0.2),
+    "alpha6": _with("alpha", 5, 0.3),
+    "a1": _with("a", 0, 0.05),
+    "a4": _with("a", 3, 0.04),
+    "a5": _with("a", 4, -0.03),
+    "a6": _with("a", 5, 0.02),
+    "d2": _with("d", 1, 0.06),
+    "d3": _with("d", 2, -0.05),
+}
+
+
+@pytest.mark.parametrize("name", sorted(OFF_LAYOUT))
+def test_tables_off_the_ur_layout_take_the_dh_product(name, rng) -> None:
+    """FK (batched and single), the Jacobian and the position-Jacobian pair of a table that
+    breaks one condition of the closed forms: the elementary DH product and its finite
+    differences (a closed form used on such a table would be off by centimetres)."""
+    p = OFF_LAYOUT[name]
+    assert not kinematics.has_ur_layout(p)
+    qs = rng.uniform(-np.pi, np.pi, size=(4, 6))
+    ref = np.array([elementary_frames(p, q)[6] for q in qs])
+    np.testing.assert_allclose(kinematics.fk(p, qs), ref, atol=1e-13)
+    for q, T in zip(qs, ref, strict=True):
+        np.testing.assert_allclose(kinematics.fk(p, q), T, atol=1e-13)
+        J_ref = _fd_jacobian(lambda x: elementary_frames(p, x)[6], q)
+        np.testing.assert_allclose(kinematics.jacobian(p, q), J_ref, atol=1e-8)
+        pos, J = kinematics.position_jacobian_unchecked(p, q)
+        np.testing.assert_allclose(pos, T[:3, 3], atol=1e-13)
+        np.testing.assert_allclose(J, J_ref, atol=1e-8)
+
+
+def test_ur_layout_with_other_lengths_and_offsets(rng) -> None:
+    """The closed forms hold for any lengths d1, d4..d6, a2, a3 and joint offsets: such a
+    table keeps the UR layout, and its FK and Jacobians (one configuration, the batch, the
+    position-Jacobian pair) are the elementary DH product and its finite differences."""
+    p = _UR.replace(
+        d=[0.2, 0.0, 0.0, -0.1, 0.15, 0.05],
+        a=[0.0, -0.6, -0.5, 0.0, 0.0, 0.0],
+        theta_offset=[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
+    )
+    assert kinematics.has_ur_layout(p) and kinematics.has_ur_layout(_UR)
+    assert not kinematics.has_ur_layout(_with("alpha", 0, np.pi / 2 + 1e-9))
+    qs = rng.uniform(-np.pi, np.pi, size=(4, 6))
+    J_batch = kinematics.jacobian(p, qs)
+    for q, J_b in zip(qs, J_batch, strict=True):
+        T = elementary_frames(p, q)[6]
+        J_ref = _fd_jacobian(lambda x: elementary_frames(p, x)[6], q)
+        np.testing.assert_allclose(kinematics.fk(p, q), T, atol=1e-13)
+        np.testing.assert_allclose(kinematics.jacobian(p, q), J_ref, atol=1e-8)
+        np.testing.assert_allclose(J_b, J_ref, atol=1e-8)
+        pos, J = kinematics.position_jacobian_unchecked(p, q)
+        np.testing.assert_allclose(pos, T[:3, 3], atol=1e-13)
+        np.testing.assert_allclose(J, J_ref, atol=1e-8)
+
+
+def test_position_jacobian_of_the_ur_layout_matches_pinocchio(robot, urdf_model, rng) -> None:
+    """The integrators' one-pass (position, Jacobian) against the official URDF."""
+    model, data, tool0 = urdf_model
+    R = RZ_PI[:3, :3]
+    for q in rng.uniform(-2 * np.pi, 2 * np.pi, size=(20, 6)):
+        pin.framesForwardKinematics(model, data, q)
+        J_ref = pin.computeFrameJacobian(model, data, q, tool0, pin.LOCAL_WORLD_ALIGNED)
+        pos, J = kinematics.position_jacobian_unchecked(robot.params, q)
+        np.testing.assert_allclose(pos, R.T @ data.oMf[tool0].translation, atol=1e-12)
+        np.testing.assert_allclose(J[:3], R.T @ J_ref[:3], atol=1e-12)
+        np.testing.assert_allclose(J[3:], R.T @ J_ref[3:], atol=1e-12)

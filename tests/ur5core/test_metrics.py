@@ -8,7 +8,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
-from ur5core.metrics import Metrics, compute_metrics, settling_time
+from ur5core.metrics import Metrics, _row_squares, compute_metrics, settling_time
 
 V = np.array([3.0, 0.0, 0.0, 0.0, 4.0, 0.0])  # |V| = 5
 
@@ -199,3 +199,12 @@ def test_a_joint_run_reports_the_task_settling_times() -> None:
     m = compute_metrics(_arrays([0.0, 1.0, 2.0], z, z, z, p=p), family="regulation",
                         q0=np.zeros(6))  # fmt: skip
     assert m.task_settling_time == 1.0 and m.task_settling_time_1mm == 2.0
+
+
+@pytest.mark.parametrize("k", [3, 6])
+def test_row_squares_are_numpys_row_sums(k: int) -> None:
+    """The metrics' per-row sums of squares: numpy's own reduction and norm, bitwise (the
+    metrics of a run must not move with the faster form)."""
+    x = np.random.default_rng(k).normal(scale=50.0, size=(4097, k))
+    assert np.array_equal(_row_squares(x), np.sum(x * x, axis=1))
+    assert np.array_equal(np.sqrt(_row_squares(x)), np.linalg.norm(x, axis=1))

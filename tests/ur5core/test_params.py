@@ -170,3 +170,122 @@ def test_robot_object_holds_its_params() -> None:
     q = np.zeros(6)
     extra = robot.gravity(q)[1] - ur5core.UR5().gravity(q)[1]
     assert abs(extra) > 3.0 * 9.81 * 0.8  # lever arm a2 + a3 = 0.817 m
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"a": [0.0] * 5}, r"UR5Params\.a must have shape \(6,\), got \(5,\)"),
+        ({"alpha": ["x"] * 6}, r"UR5Params\.alpha must be numeric"),
+        ({"d": [0.0, 0.0, np.nan, 0.0, 0.0, 0.0]}, r"UR5Params\.d must be finite"),
+        ({"masses": [1, 1, 0, 1, 1, 1]}, r"UR5Params\.masses must be positive"),
+        (
+            {"inertias": np.stack([np.diag([1.0, 1.0, 3.0])] * 6)},
+            r"UR5Params\.inertias\[0\] is not a physical inertia.*I1 \+ I2 >= I3",
+        ),
+        (
+            {"inertias": np.stack([np.array([[1, 0.5, 0], [0, 1, 0], [0, 0, 1.0]])] * 6)},
+            r"UR5Params\.inertias\[0\] must be symmetric",
+        ),
+        (
+            # asymmetric by 1e-9 kg m^2 on a 1e-3 product of inertia: within a relative 1e-5
+            # tolerance, but the check is absolute (1e-12)
+            {
+                "inertias": np.stack(
+                    [np.array([[1e-2, 1e-3, 0], [1e-3 + 1e-9, 1e-2, 0], [0, 0, 1e-2]])] * 6
+                )
+            },
+            r"UR5Params\.inertias\[0\] must be symmetric",
+        ),
+        ({"q_min": [0.0] * 6, "q_max": [0.0] * 6}, r"q_min must be below q_max"),
+        ({"dq_max": [0.0] * 6}, r"UR5Params\.dq_max must be positive"),
+        ({"tau_max": [0.0] * 6}, r"UR5Params\.tau_max must be positive"),
+        ({"friction_viscous": [-0.1] * 6}, r"UR5Params\.friction_viscous must be non-negative"),
+        ({"friction_coulomb": [-0.1] * 6}, r"UR5Params\.friction_coulomb must be non-negative"),
+        ({"armature": [-0.1] * 6}, r"UR5Params\.armature must be non-negative"),
+    ],
+)
+def test_bad_values_name_the_field(changes, message) -> None:
+    """Each rule's error names the field and what is wrong (zero limits are bad too)."""
+    with pytest.raises(ur5core.InvalidParameterError, match=message):
+        UR5Params(**changes)
+
+
+def test_inertia_rules_at_their_edges() -> None:
+    """A thin disc (I1 + I2 = I3, the triangle inequality's edge) is physical; a zero
+    principal moment or one link's broken inequality is not, and the error names the link."""
+    disc = np.diag([0.5, 0.5, 1.0])
+    assert UR5Params(inertias=np.stack([disc] * 6)).inertias[2, 2, 2] == 1.0
+    rounded = np.diag([0.5, 0.5, 1.0 + 1e-12])  # round-off above the edge: still accepted
+    UR5Params(inertias=np.stack([rounded] * 6))
+    for bad in (np.diag([0.0, 1.0, 1.0]), np.diag([0.5, 0.5, 1.01])):
+        inertias = np.stack([disc] * 6)
+        inertias[4] = bad
+        with pytest.raises(ur5core.InvalidParameterError, match=r"inertias\[4\]"):
+            UR5Params(inertias=inertias)
+
+
+def test_bad_variants_name_what_is_wrong() -> None:
+    p = UR5Params()
+    for call, message in (
+        (lambda: p.replace(mass=[1.0] * 6), r"unknown UR5Params field\(s\) \['mass'\]"),
+        (lambda: p.with_payload("heavy"), r"payload mass must be a number, got 'heavy'"),
+        (lambda: p.with_payload(-1.0), r"payload mass must be finite and >= 0, got -1\.0"),
+        (lambda: p.with_payload(np.inf), r"payload mass must be finite"),
+        (lambda: p.with_payload(1.0, com=[0.0, 0.1]), r"payload com must have shape \(3,\)"),
+        (lambda: p.with_payload(1.0, inertia=np.eye(2)), r"payload inertia must have shape"),
+        (lambda: p.scaled(mass=[1.0, 2.0]), r"scaled\(mass=\.\.\.\) must be a number or 6"),
+        (lambda: p.scaled(com=0.0), r"scaled\(com=\.\.\.\) factors must be positive"),
+        (lambda: p.scaled(inertia=np.nan), r"scaled\(inertia=\.\.\.\) factors must be positive"),
+    ):
+        with pytest.raises(ur5core.InvalidParameterError, match=message):
+            call()
+
+
+def test_default_payload_is_a_point_mass_at_the_flange() -> None:
+    """``with_payload(m)``: COM at the flange origin, no inertia of its own (the docstring)."""
+    p = UR5Params()
+    m_p = 1.7
+    q = p.with_payload(m_p)
+    m6, c6, i6 = p.masses[5], p.coms[5], p.inertias[5]
+    assert q.masses[5] == pytest.approx(m6 + m_p, rel=1e-15)
+    np.testing.assert_allclose(q.coms[5], m6 * c6 / (m6 + m_p), atol=1e-15)
+    np.testing.assert_allclose(
+        _about_origin(q.masses[5], q.coms[5], q.inertias[5]),
+        _about_origin(m6, c6, i6),  # a point mass at the origin adds no second moment there
+        atol=1e-15,
+    )
+    assert q == p.with_payload(m_p, (0.0, 0.0, 0.0), np.zeros((3, 3)))
+
+
+def test_scalar_factors_apply_to_every_link() -> None:
+    p = UR5Params()
+    s = p.scaled(mass=1.5)
+    np.testing.assert_allclose(s.masses, p.masses * 1.5, rtol=1e-15)
+    np.testing.assert_array_equal(s.coms, p.coms)  # the other factors default to 1
+    np.testing.assert_array_equal(s.inertias, p.inertias)
+    np.testing.assert_array_equal(p.scaled(com=0.5).masses, p.masses)
+    assert p.scaled() == p
+
+
+def test_equality_with_other_types_is_not_implemented() -> None:
+    """Comparing with a non-UR5Params falls back to Python's default (identity): False."""
+    p = UR5Params()
+    assert (p == "ur5") is False and (p != "ur5") is True
+    assert p.__eq__("ur5") is NotImplemented
+    assert (p == p.replace(d=p.d + 1e-3)) is False
+    assert hash(p) != hash(p.replace(d=p.d + 1e-3))
+
+
+def test_per_params_cache_tells_objects_apart() -> None:
+    """Results cached per object: a new object (possibly at a freed object's id) is computed
+    afresh, and more objects than the cache holds still get their own answer."""
+    from ur5core.kinematics import has_ur_layout
+
+    alpha = np.array([np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0])
+    for k in range(150):
+        ur = k % 2 == 0
+        p = UR5Params(alpha=alpha if ur else alpha + 0.1)
+        assert has_ur_layout(p) is ur, k
+        assert has_ur_layout(p) is ur, k  # the cached answer
+        del p

@@ -16,12 +16,16 @@ from ur5core.params import UR5Params
 from ur5core.simulation import ARRAY_KEYS, RunStatus, Simulation
 
 
-def test_chunks_equal_the_one_shot_run() -> None:
+@pytest.mark.parametrize("method", ["odeint", "LSODA"])
+def test_chunks_equal_the_one_shot_run(method: str) -> None:
     # ILC: discrete updates restart the integration at 2.5 s and 5 s inside the run.
-    one = scenarios.run("4.1.6", duration=6.0)
-    sim = scenarios.build("4.1.6", duration=6.0)
+    one = scenarios.run("4.1.6", duration=6.0, method=method)
+    sim = scenarios.build("4.1.6", duration=6.0, method=method)
     chunks = list(sim.chunks(chunk_duration=0.37))
-    assert len(chunks) > 10
+    if method == "odeint":  # one odeint call per segment: the chunks end at the updates
+        assert [c.t for c in chunks] == [2.5, 5.0, 6.0]
+    else:  # stepped from Python: a chunk every 0.37 s or so
+        assert len(chunks) > 10
     starts = [c.start_index for c in chunks]
     sizes = [c.arrays["t"].shape[0] for c in chunks]
     assert starts == list(np.cumsum([0, *sizes[:-1]]))
@@ -126,14 +130,18 @@ def test_torque_limits_clip(robot: ur5core.UR5) -> None:
     assert run.metrics.saturated
 
 
-def test_cancel_from_another_thread(robot: ur5core.UR5) -> None:
-    sim = Simulation(robot, C.make("pd_gravity"), duration=10.0)
+@pytest.mark.parametrize(("method", "duration"), [("odeint", 25.0), ("BDF", 10.0)])
+def test_cancel_from_another_thread(robot: ur5core.UR5, method: str, duration: float) -> None:
+    # odeint hands out a continuous run's samples every SPAN = 10 s (one call each)
+    sim = Simulation(
+        robot, C.make("pd_gravity"), duration=duration, method=method, output_rate=100.0
+    )
     it = sim.chunks(chunk_duration=0.2)
     first = next(it)
     assert first.start_index == 0
     threading.Thread(target=sim.cancel).start()
     run = sim.result()
-    assert run.status is RunStatus.CANCELLED and run.t_end < 10.0
+    assert run.status is RunStatus.CANCELLED and run.t_end < duration
     assert "cancelled" in run.reason
     assert run.t.shape[0] == run.tau.shape[0] > 0
 
@@ -329,3 +337,26 @@ def test_end_stop_holds_the_joint_near_its_limit(robot: ur5core.UR5) -> None:
     assert run.q[:, 0].max() - 0.5 < 0.02  # small, where the free joint reached 1 rad
     d_rest = kp * 0.5 / (K + kp)
     assert run.q[-1, 0] - 0.5 == pytest.approx(d_rest, rel=0.05)
+
+
+class _KeepingReference:
+    """A user reference that keeps (and may later change) the arrays it returns."""
+
+    def __init__(self) -> None:
+        self.kept: list[np.ndarray] = []
+
+    def evaluate(self, t):  # noqa: ANN001, ANN202
+        t = np.asarray(t, dtype=float)
+        q = 0.1 * np.sin(t)[..., None] * np.ones(6)
+        out = (q, np.zeros_like(q), np.zeros_like(q))
+        self.kept.extend(out)
+        return out
+
+
+def test_the_run_does_not_share_the_references_arrays(robot: ur5core.UR5) -> None:
+    ref = _KeepingReference()
+    run = ur5core.simulate(robot, C.make("fbl_pd"), duration=0.5, output_rate=100.0, reference=ref)
+    assert not any(np.shares_memory(run.qd, a) or np.shares_memory(run.dqd, a) for a in ref.kept)
+    for a in ref.kept:
+        a[...] = 7.0  # the user's arrays change afterwards; the run keeps what was sampled
+    np.testing.assert_allclose(run.qd, 0.1 * np.sin(run.t)[:, None] * np.ones(6), atol=1e-15)

@@ -129,7 +129,7 @@ def test_a_simulation_reads_its_options(robot: ur5core.UR5) -> None:
     assert (sim.duration, sim.output_rate, sim.control_rate) == (2.0, 1000.0, 500.0)
     assert sim.torque_limits is False and (sim.rtol, sim.atol) == (5e-8, 1e-9)
     assert (sim.max_speed, sim.max_torque) == (100.0, 1e5)
-    assert sim.max_steps == 50_000 + (5000 + 20 * 500) * 2 and sim.method == "BDF"
+    assert sim.max_steps == 50_000 + (5000 + 20 * 500) * 2 and sim.method == "odeint"
     np.testing.assert_array_equal(sim.q0, np.full(6, 0.1))
     np.testing.assert_array_equal(sim.dq0, np.zeros(6))
     with pytest.raises(AttributeError):

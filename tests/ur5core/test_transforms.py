@@ -12,7 +12,13 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ur5core.errors import InvalidParameterError, NonFiniteError, ShapeError, UR5Error
-from ur5core.transforms import pose_from_position_quaternion, quaternion_wxyz, rotation_matrix
+from ur5core.transforms import (
+    cross_columns,
+    pose_from_position_quaternion,
+    quaternion_wxyz,
+    rotation_log_unchecked,
+    rotation_matrix,
+)
 
 
 def rodrigues(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -183,3 +189,37 @@ def test_error_messages_name_what_is_wrong(call, words) -> None:
         call()
     for word in words:
         assert re.search(word, str(info.value)), (word, str(info.value))
+
+
+@pytest.mark.parametrize(
+    "angle",
+    [0.0, 1e-12, 1e-7, 6e-6, 1e-5, 1e-3, 0.5, 2.0, 3.0]
+    + [np.pi - 1e-2, np.pi - 5e-3, np.pi - 3.5e-3, np.pi - 1e-3, np.pi - 1e-7, np.pi],
+)
+def test_batched_rotation_log_is_pinocchios_log3(rng, angle: float) -> None:
+    """Per row Pinocchio's log3 (the reference, one call each) to rounding, on both sides of
+    its switches near 0 and pi; the rotation vector of Rodrigues' rotation (away from pi,
+    where the axis' sign is ambiguous); a (2, n) batch keeps its shape."""
+    import pinocchio as pin
+
+    axes = rng.normal(size=(50, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    R = np.array([rodrigues(a, angle) for a in axes])
+    got = rotation_log_unchecked(R)
+    expected = np.array([pin.log3(r) for r in R])
+    # Short of pi, until log3 switches to its singular form (sin^2 theta ~ 2 prec), both
+    # evaluate theta / sin(theta) * a from acos((tr - 1) / 2): rounding there grows like
+    # eps / sin^2 theta (to ~3e-11 from each other, ~8e-11 from the exact vector at pi - 3.5e-3)
+    eps, prec = np.finfo(float).eps, np.finfo(float).eps ** (1 / 3)
+    tol = 1e-12 + 8 * eps / max(np.sin(angle) ** 2, 2 * prec)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=tol)
+    if angle < 3.0:
+        np.testing.assert_allclose(got, angle * axes, rtol=0, atol=1e-9)
+    assert rotation_log_unchecked(R.reshape(2, 25, 3, 3)).shape == (2, 25, 3)
+
+
+def test_cross_columns_is_numpys_cross_over_the_component_axis(rng) -> None:
+    a, b = rng.normal(size=(4, 3, 9)), rng.normal(size=(4, 3, 9))
+    np.testing.assert_allclose(cross_columns(a, b), np.cross(a, b, axis=-2), atol=1e-15)
+    c = rng.normal(size=(3, 1))  # a constant column broadcasts over the rows
+    np.testing.assert_allclose(cross_columns(c, b), np.cross(c, b, axis=-2), atol=1e-15)

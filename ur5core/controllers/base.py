@@ -27,8 +27,10 @@ A controller object is used by one simulation at a time (``reset`` re-initialise
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
@@ -154,6 +156,8 @@ class Controller(ABC):
 
     Attributes:
         params: the validated, frozen parameters.
+        k: the float parameters as (6,) vectors (``k.kp``, ``k.kd``, ...) for the laws'
+            joint-space products.
         model: the controller's own :class:`UR5Params` (the hats).
         dyn: the controller's :class:`~ur5core.dynamics.RigidBodyModel` (built from ``model``).
         target: the resolved reference, set by :meth:`reset`.
@@ -208,6 +212,16 @@ class Controller(ABC):
         from ..dynamics import RigidBodyModel
 
         self.params: Any = params
+        # The float parameters as (6,) vectors for the laws' joint-space products (``self.k.kp
+        # * e``): numpy multiplies two (6,) arrays about twice as fast as an array by a Python
+        # float, with the same products. Read-only, like the params they copy.
+        self.k: Any = SimpleNamespace(
+            **{
+                f.name: _read_only(np.full(6, getattr(params, f.name)))
+                for f in dataclasses.fields(params)
+                if isinstance(getattr(params, f.name), float)
+            }
+        )
         self.model = UR5Params() if model is None else model
         self.dyn = RigidBodyModel(self.model)
         self._pmodel = self.dyn.model
@@ -280,7 +294,7 @@ class Controller(ABC):
 
     def _gravity(self, q: F64) -> F64:
         if q.ndim == 1:
-            return self.dyn.gravity_unchecked(q)
+            return self.dyn.gravity1(q)
         return self._batch().rnea(q)
 
     def _batch(self) -> BatchRNEA:
@@ -301,3 +315,8 @@ class Controller(ABC):
         if self.dyn.has_friction:
             tau += self.dyn.friction_unchecked(dq)
         return tau
+
+
+def _read_only(a: F64) -> F64:
+    a.flags.writeable = False
+    return a

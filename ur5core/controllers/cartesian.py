@@ -25,8 +25,10 @@ from typing import Any, ClassVar
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from .. import kinematics
+from ..transforms import cross_columns, rotation_log_unchecked
 from .base import About, Controller, Family, ReferenceKind
 from .params import ControllerParams, param
 from .targets import (
@@ -42,6 +44,7 @@ __all__ = ["Q0_CARTESIAN", "Cartesian", "IOFeedbackLinearization", "TaskPD", "Ta
 F64 = NDArray[np.float64]
 _EYE = np.eye(6)
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_ZERO6 = np.zeros(6)
 
 #: Default start of the Cartesian runs: the UR home posture, away from every singularity.
 Q0_CARTESIAN = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
@@ -90,14 +93,15 @@ class IOFBLParams(ControllerParams):
 
 
 class Cartesian(Controller):
-    """Base of the Cartesian family: the target (``self._p_d`` (3,) [m], ``self._target``
-    with ``R_d`` the start's orientation unless the reference gives one) and the flange
-    kinematics of the controller's model."""
+    """Base of the Cartesian family: the target (``self._p_d`` (3,) [m], ``self._R_d``
+    (3, 3), the start's orientation unless the reference gives one, both in
+    ``self._target``) and the flange kinematics of the controller's model."""
 
     family: ClassVar[Family] = "cartesian"
     reference_kind: ClassVar[ReferenceKind] = "cartesian_point"
     _target: CartesianTarget
     _p_d: F64
+    _R_d: F64
 
     def __init__(self, params: ControllerParams, model: Any = None) -> None:
         super().__init__(params, model)
@@ -114,8 +118,8 @@ class Cartesian(Controller):
         p_d, R_d = check_cartesian_target(p_d, R_d)
         if R_d is None:
             R_d = kinematics.fk(self.model, q0)[:3, :3]
-        self._p_d = p_d
-        self._target = CartesianTarget(p_d=p_d, R_d=np.array(R_d, dtype=float))
+        self._p_d, self._R_d = p_d, np.array(R_d, dtype=float)
+        self._target = CartesianTarget(p_d=p_d, R_d=self._R_d)
         return self._target
 
     def _pose_jacobian(self, q: F64) -> tuple[F64, F64, F64]:
@@ -126,9 +130,10 @@ class Cartesian(Controller):
         return M.translation, M.rotation, J
 
     def _batch_kin(self, q: F64) -> tuple[F64, F64]:
-        """(p (N, 3), Jv (N, 3, 6)) by the batched numpy kinematics."""
-        F = kinematics.frames(self.model, q)
-        return F[..., 6, :3, 3], kinematics.jacobian_of_frames(F)[..., :3, :]
+        """(p (3, N), Jv (6, 3, N): column j of Jv, z_{j-1} x (p - o_{j-1})) by the batched
+        numpy kinematics, in the (3, N) layout of :func:`kinematics.frame_axes_unchecked`."""
+        _, _, z, o = kinematics.frame_axes_unchecked(self.model, q)
+        return o[6], cross_columns(z[:6], o[6] - o[:6])
 
 
 class TaskPJointD(Cartesian):
@@ -151,10 +156,11 @@ class TaskPJointD(Cartesian):
         kp, kd = self.params.kp, self.params.kd
         if q.ndim == 1:
             p, _, J = self._pose_jacobian(q)
-            return J[:3].T @ (kp * (self._p_d - p)) - kd * dq + self._gravity(q)
+            # f . Jv is Jv^T f (bitwise), without the transposed view's slower matmul
+            return (kp * (self._p_d - p)).dot(J[:3]) - self.k.kd * dq + self._gravity(q)
         p, Jv = self._batch_kin(q)
-        f = kp * (self._p_d - p)
-        return np.einsum("nij,ni->nj", Jv, f) - kd * dq + self._gravity(q)
+        f = kp * (self._p_d[:, None] - p)
+        return (Jv * f).sum(axis=1).T - kd * dq + self._gravity(q)
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         kp, kd = self.params.kp, self.params.kd
@@ -186,11 +192,13 @@ class TaskPD(Cartesian):
         if q.ndim == 1:
             p, _, J = self._pose_jacobian(q)
             Jv = J[:3]
-            f = pr.kp * (self._p_d - p) - pr.kd * (Jv @ dq)
-            return Jv.T @ f + self._gravity(q) - pr.kd_joint * dq
+            f = pr.kp * (self._p_d - p) - pr.kd * Jv.dot(dq)
+            tau = f.dot(Jv) + self._gravity(q)
+            return tau - self.k.kd_joint * dq if pr.kd_joint else tau
         p, Jvb = self._batch_kin(q)
-        f = pr.kp * (self._p_d - p) - pr.kd * np.einsum("nij,nj->ni", Jvb, dq)
-        return np.einsum("nij,ni->nj", Jvb, f) + self._gravity(q) - pr.kd_joint * dq
+        dp = (Jvb * dq.T[:, None]).sum(axis=0)
+        f = pr.kp * (self._p_d[:, None] - p) - pr.kd * dp
+        return (Jvb * f).sum(axis=1).T + self._gravity(q) - pr.kd_joint * dq
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         pr = self.params
@@ -223,74 +231,92 @@ class IOFeedbackLinearization(Cartesian):
         "it beyond a few milliseconds, here it runs its whole duration.",
     )
 
+    def __init__(self, params: ControllerParams, model: Any = None) -> None:
+        super().__init__(params, model)
+        # [I | b] of the LU solve in _accel (column 6 takes b)
+        self._lu_rhs = np.asfortranarray(np.hstack([_EYE, np.zeros((6, 1))]))
+
     def _accel(self, q: F64, dq: F64) -> F64:
         pr = self.params
         model, data, fid = self._pmodel, self._pdata, self._fid
-        pin.forwardKinematics(model, data, q, dq, np.zeros(6))
+        pin.forwardKinematics(model, data, q, dq, _ZERO6)
         M = pin.updateFramePlacement(model, data, fid)
         drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
         J = pin.computeFrameJacobian(model, data, q, fid, _LWA)
         e = np.empty(6)
         e[:3] = self._p_d - M.translation
-        e[3:] = pin.log3(self._target.R_d @ M.rotation.T)
-        b = pr.kp * e - pr.kd * (J @ dq) - drift
+        e[3:] = pin.log3(self._R_d.dot(M.rotation.T))
+        b = self.k.kp * e - self.k.kd * J.dot(dq) - drift  # dot: as @, about half the cost
+        # Where J is certainly regular (1 / |J^-1|_F, a lower bound of s_min, reaches eps) the
+        # damping is 0 and the damped inverse is J^-1: one LU solve of J [X, x] = [I, b] gives
+        # both (LAPACK's dgesv, about a tenth of numpy's SVD on a 6x6); the SVD only elsewhere.
+        rhs = self._lu_rhs
+        rhs[:, 6] = b
+        _, _, x, info = _dgesv(J, rhs)
+        if info == 0:
+            inv = x[:, :6].ravel(order="F")
+            if inv @ inv * (pr.singular_threshold * pr.singular_threshold) <= 1.0:
+                return x[:, 6]
+        return self._damped_svd(J, b)
+
+    def _damped_svd(self, J: F64, b: F64) -> F64:
+        """``V diag(s / (s^2 + mu^2)) U^T b`` (6,) with the damping law of the class docstring."""
         U, s, Vt = np.linalg.svd(J)
-        eps, mu_max = pr.singular_threshold, pr.damping
-        smin = s[-1]
-        mu2 = (1.0 - (smin / eps) ** 2) * mu_max**2 if smin < eps else 0.0
+        mu2 = self._mu2(s[-1])
         return Vt.T @ ((s / (s * s + mu2)) * (U.T @ b))
 
+    def _mu2(self, smin: Any) -> Any:
+        """``mu^2`` of the damping law (class docstring) at the smallest singular value(s)."""
+        eps, mu_max = self.params.singular_threshold, self.params.damping
+        return np.where(smin < eps, (1.0 - (smin / eps) ** 2) * mu_max**2, 0.0)
+
     def _accel_batch(self, q: F64, dq: F64) -> F64:
-        """:meth:`_accel` for (N, 6) inputs with ur5core's numpy kinematics.
+        """:meth:`_accel` for (N, 6) inputs with ur5core's numpy kinematics, vectors in the
+        (3, N) layout of :func:`kinematics.frame_axes_unchecked` (index 0: joint or frame).
 
         ``dJ dq`` from the frames: with ``w_j`` the angular velocity of DH frame j and
         ``v_j`` the velocity of its origin, column i of ``dJ/dt`` is
         ``[dz x (o_6 - o) + z x (v_6 - v); dz]`` at ``(z, o, dz) = (z_{i-1}, o_{i-1},
-        w_{i-1} x z_{i-1})``.
+        w_{i-1} x z_{i-1})``; ``J dq`` is ``(v_6, w_6)``.
         """
         pr = self.params
         n = q.shape[0]
-        F = kinematics.frames(self.model, q)
-        z = F[:, :6, :3, 2]
-        o = F[:, :, :3, 3]
-        o_e, R = o[:, 6], F[:, 6, :3, :3]
-        J = kinematics.jacobian_of_frames(F)
-        w = np.cumsum(z * dq[:, :, None], axis=1)  # w_1 .. w_6
-        w_prev = np.concatenate([np.zeros((n, 1, 3)), w[:, :5]], axis=1)  # w_0 .. w_5
-        v = np.concatenate(
-            [np.zeros((n, 1, 3)), np.cumsum(np.cross(w, o[:, 1:] - o[:, :6]), axis=1)], axis=1
-        )  # v_0 .. v_6
-        dz = np.cross(w_prev, z)
-        lin = np.cross(dz, o_e[:, None] - o[:, :6]) + np.cross(z, v[:, 6:7] - v[:, :6])
-        drift = np.empty((n, 6))
-        drift[:, :3] = np.einsum("nik,ni->nk", lin, dq)
-        drift[:, 3:] = np.einsum("nik,ni->nk", dz, dq)
-        e = np.empty((n, 6))
-        e[:, :3] = self._p_d - o_e
-        R_d = self._target.R_d
-        assert R_d is not None  # resolve_reference always sets it
-        R_err = R_d @ np.swapaxes(R, 1, 2)
-        log3 = pin.log3
-        for k in range(n):
-            e[k, 3:] = log3(R_err[k])
-        b = pr.kp * e - pr.kd * np.einsum("nij,nj->ni", J, dq) - drift
+        x_e, y_e, z_all, o = kinematics.frame_axes_unchecked(self.model, q)
+        z, o_e = z_all[:6], o[6]
+        dqc = np.ascontiguousarray(dq.T)[:, None]  # (6, 1, N)
+        w = np.cumsum(z * dqc, axis=0)  # w_1 .. w_6
+        v = np.zeros((7, 3, n))  # v_0 .. v_6
+        np.cumsum(cross_columns(w, o[1:] - o[:6]), axis=0, out=v[1:])
+        dz = np.empty((6, 3, n))
+        dz[0] = 0.0  # w_0 = 0
+        dz[1:] = cross_columns(w[:5], z[1:])
+        arm = o_e - o[:6]
+        lin = cross_columns(dz, arm) + cross_columns(z, v[6] - v[:6])
+        # R_d R^T: row k of R^T is the flange's axis k
+        E = np.tensordot(self._R_d, np.stack([x_e, y_e, z_all[6]]), axes=(1, 0))  # (3, 3, N)
+        b = np.empty((6, n))
+        b[:3] = pr.kp * (self._p_d[:, None] - o_e) - pr.kd * v[6] - (lin * dqc).sum(axis=0)
+        b[3:] = pr.kp * rotation_log_unchecked(E.transpose(2, 0, 1)).T - pr.kd * w[5]
+        b[3:] -= (dz * dqc).sum(axis=0)
+        b = b.T
+        J = np.empty((n, 6, 6))
+        J[:, :3] = cross_columns(z, arm).transpose(2, 1, 0)
+        J[:, 3:] = z.transpose(2, 1, 0)
         # Where J is regular (no damping) the damped inverse is J^-1. A row is certainly
         # regular when 1 / |J^-1|_F (a lower bound of s_min) reaches eps: those take J^-1 b,
         # the SVD only the others (the batched SVD costs several times the inverse).
-        eps, mu_max = pr.singular_threshold, pr.damping
-        out = np.empty((n, 6))
+        eps = pr.singular_threshold
         try:
             inv = np.linalg.inv(J)
             near = ~(np.sqrt(np.einsum("nij,nij->n", inv, inv)) * eps <= 1.0)
         except np.linalg.LinAlgError:  # an exactly singular row
             inv, near = J, np.ones(n, dtype=bool)
-        far = ~near
-        out[far] = np.einsum("nij,nj->ni", inv[far], b[far])
+        out = np.einsum("nij,nj->ni", inv, b)
         if near.any():
             U, sv, Vt = np.linalg.svd(J[near])
-            smin = sv[:, -1]
-            mu2 = np.where(smin < eps, (1.0 - (smin / eps) ** 2) * mu_max**2, 0.0)
-            c = (sv / (sv * sv + mu2[:, None])) * np.einsum("nji,nj->ni", U, b[near])
+            c = (sv / (sv * sv + self._mu2(sv[:, -1])[:, None])) * np.einsum(
+                "nji,nj->ni", U, b[near]
+            )
             out[near] = np.einsum("nji,nj->ni", Vt, c)
         return out
 

@@ -116,6 +116,18 @@ class Regulation(Controller):
     family: ClassVar[Family] = "regulation"
     reference_kind: ClassVar[ReferenceKind] = "joint_setpoint"
     _qd: F64
+    _pd_blocks: tuple[F64, F64, F64] | None = None
+
+    def _pd_jacobian(self, kp: float) -> tuple[F64, F64, F64]:
+        """``(-kp I, -Kd I, (6, 0) zeros)``, the constant partials of a PD law with the
+        proportional gain ``kp``; computed once (the parameters are frozen) and read-only."""
+        blocks = self._pd_blocks
+        if blocks is None:
+            blocks = (-kp * _EYE, -self.params.kd * _EYE, np.zeros((6, 0)))
+            for b in blocks:
+                b.setflags(write=False)
+            self._pd_blocks = blocks
+        return blocks
 
     def resolve_reference(self, q0: F64, reference: Any) -> JointTarget:
         if reference is None:
@@ -143,12 +155,11 @@ class PD(Regulation):
     )
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
-        return p.kp * (self._qd - q) - p.kd * dq
+        k = self.k
+        return k.kp * (self._qd - q) - k.kd * dq
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        p = self.params
-        return -p.kp * _EYE, -p.kd * _EYE, np.zeros((6, 0))
+        return self._pd_jacobian(self.params.kp)
 
 
 class PDGravity(Regulation):
@@ -167,19 +178,29 @@ class PDGravity(Regulation):
         model_based=True,
     )
 
-    def _s(self) -> float:
-        """The factor on g_hat (1 here; the inexact variant's ``gravity_scale``)."""
-        return 1.0
+    def _compensation(self, q: F64) -> F64:
+        """``s g_hat(q)`` (here ``s = 1``, no product)."""
+        return self._gravity(q)
+
+    def _compensation_gradient(self, q: F64) -> F64:
+        """(6, 6) ``s dg_hat/dq`` at one configuration (here ``s = 1``, no product)."""
+        return self._gravity_gradient(q)
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
-        u = p.kp * (self._qd - q) - p.kd * dq
-        return u + self._s() * self._gravity(q)
+        k = self.k
+        if q.ndim == 1:  # the right-hand side: g_hat(q) by the bound Pinocchio call
+            return k.kp * (self._qd - q) - k.kd * dq + self._compensation1(q)
+        return k.kp * (self._qd - q) - k.kd * dq + self._compensation(q)
+
+    def reset(self, q0: F64, dq0: F64, reference: Any = None) -> None:
+        super().reset(q0, dq0, reference)
+        # ``_compensation`` of one configuration; g_hat itself when not overridden
+        plain = type(self)._compensation is PDGravity._compensation
+        self._compensation1 = self.dyn.gravity1 if plain else self._compensation
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        p = self.params
-        tq = self._s() * self._gravity_gradient(q) - p.kp * _EYE
-        return tq, -p.kd * _EYE, np.zeros((6, 0))
+        kp_eye, kd_eye, tz = self._pd_jacobian(self.params.kp)
+        return self._compensation_gradient(q) + kp_eye, kd_eye, tz
 
 
 class PDGravityInexact(PDGravity):
@@ -201,8 +222,11 @@ class PDGravityInexact(PDGravity):
         model_based=True,
     )
 
-    def _s(self) -> float:
-        return float(self.params.gravity_scale)
+    def _compensation(self, q: F64) -> F64:
+        return self.k.gravity_scale * self._gravity(q)
+
+    def _compensation_gradient(self, q: F64) -> F64:
+        return float(self.params.gravity_scale) * self._gravity_gradient(q)
 
 
 class PDGravityDesired(Regulation):
@@ -228,12 +252,11 @@ class PDGravityDesired(Regulation):
         self._gd = self.dyn.gravity_unchecked(self._qd)
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
-        return p.kp * (self._qd - q) - p.kd * dq + self._gd
+        k = self.k
+        return k.kp * (self._qd - q) - k.kd * dq + self._gd
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        p = self.params
-        return -p.kp * _EYE, -p.kd * _EYE, np.zeros((6, 0))
+        return self._pd_jacobian(self.params.kp)
 
 
 class PID(Regulation):
@@ -256,8 +279,8 @@ class PID(Regulation):
     )
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
-        return p.kp * (self._qd - q) + p.ki * z - p.kd * dq
+        k = self.k
+        return k.kp * (self._qd - q) + k.ki * z - k.kd * dq
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         p = self.params
@@ -299,19 +322,14 @@ class ILCGravity(Regulation):
         super().reset(q0, dq0, reference)
         self.u_hat = np.zeros(6)
         self.iteration = 0
+        self._gkp = np.full(6, self.params.gamma * self.params.kp)
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
-        g = p.gamma * p.kp
-        return g * (self._qd - q) - p.kd * dq + self.u_hat
+        return self._gkp * (self._qd - q) - self.k.kd * dq + self.u_hat
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         p = self.params
-        return (
-            -p.gamma * p.kp * _EYE,
-            -p.kd * _EYE,
-            np.zeros((6, 0)),
-        )
+        return self._pd_jacobian(p.gamma * p.kp)
 
     def update_times(self, duration: float) -> tuple[float, ...]:
         period = float(self.params.period)

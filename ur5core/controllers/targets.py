@@ -113,10 +113,10 @@ class JointTarget:
             return np.tile(self.qd_const, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6))
         try:
             q, dq, ddq = self.trajectory.evaluate(t)
-            return (
-                np.asarray(q, dtype=np.float64).reshape(n, 6),
-                np.asarray(dq, dtype=np.float64).reshape(n, 6),
-                np.asarray(ddq, dtype=np.float64).reshape(n, 6),
+            return (  # copies: the run's arrays are not the trajectory's own
+                np.array(q, dtype=np.float64).reshape(n, 6),
+                np.array(dq, dtype=np.float64).reshape(n, 6),
+                np.array(ddq, dtype=np.float64).reshape(n, 6),
             )
         except (TypeError, ValueError):  # a reference that only takes scalar times
             rows = [self.at(float(tk)) for tk in t]

@@ -98,7 +98,7 @@ class Tracking(Controller):
 
     def _reference(self, t: Any) -> tuple[F64, F64, F64]:
         """(qd, dqd, ddqd) at a scalar ``t`` [s], each (6,), or on a grid (N,), each (N, 6)."""
-        if np.ndim(t) == 0:
+        if isinstance(t, float | int) or np.ndim(t) == 0:  # floats first: np.ndim costs more
             return self._ref.at(float(t))
         return self._ref.sample(np.asarray(t, dtype=np.float64))
 
@@ -120,9 +120,9 @@ class FFWPD(Tracking):
     )
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
+        k = self.k
         qd, dqd, ddqd = self._reference(t)
-        return self._rnea(qd, dqd, ddqd) + p.kp * (qd - q) + p.kd * (dqd - dq)
+        return self._rnea(qd, dqd, ddqd) + k.kp * (qd - q) + k.kd * (dqd - dq)
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         p = self.params
@@ -146,10 +146,10 @@ class FFWVariablePD(Tracking):
     )
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
+        k = self.k
         qd, dqd, ddqd = self._reference(t)
         # RNEA(qd, dqd, ddqd + v) = u_hat_d + M_hat(qd) v: one pass gives both terms.
-        return self._rnea(qd, dqd, ddqd + p.kp * (qd - q) + p.kd * (dqd - dq))
+        return self._rnea(qd, dqd, ddqd + k.kp * (qd - q) + k.kd * (dqd - dq))
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         p = self.params
@@ -174,9 +174,9 @@ class FBLPD(Tracking):
     )
 
     def _command(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        p = self.params
+        k = self.k
         qd, dqd, ddqd = self._reference(t)
-        return ddqd + p.kp * (qd - q) + p.kd * (dqd - dq)
+        return ddqd + k.kp * (qd - q) + k.kd * (dqd - dq)
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         return self._rnea(q, dq, self._command(t, q, dq, z))
@@ -212,7 +212,7 @@ class FBLPID(FBLPD):
     )
 
     def _command(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
-        return super()._command(t, q, dq, z) + self.params.ki * z
+        return super()._command(t, q, dq, z) + self.k.ki * z
 
     def _tz(self, M: F64) -> F64:
         return self.params.ki * M

@@ -30,11 +30,21 @@ active) and the same collision check, all condition numbers on one dense grid
 (:data:`DENSE_SAMPLES`). What limits the design, measured: the Coulomb columns are at most 1
 in magnitude while the gravity columns reach ~15 N m per kg m, so ``cond >= 16`` for any
 trajectory in SI units, and the smallest directions are a joint's viscous against its Coulomb
-friction (separated only by how much ``|dq|`` varies). The design reaches 40-60 in SI units
-at 3 to 5 harmonics; random draws reach 600 (3 harmonics, 10 s) but 220 (4 harmonics) and
-170-330 (3 harmonics, 6 s), because more harmonics or a shorter period give a random draw
-more speed within the position window. The default (3 harmonics, 10 s, Swevers' base
-period) is the configuration whose >= 10x the tests check.
+friction (separated only by how much ``|dq|`` varies: for 3 harmonics of 10 s in a +-pi/2
+window, measured, that pair alone has a smallest singular value at most 0.52 of a Coulomb
+column's norm, against a largest of the whole matrix ~14-18 times it: cond >= ~27).
+
+**The default family: 6 harmonics of a 20 s period** (Swevers' 10 s base period doubled). It
+contains the 3 harmonics of 10 s (its harmonics 2, 4, 6) and adds the frequencies between,
+so its optimum can only be better. Measured with seed 1: cond 39 at 6 harmonics, 20 s,
+against 59 at 3 harmonics, 10 s (eight other seeded starts there: 53-67, and 52 after
+sharpening the objective; started from that 52, the 6-harmonic design reaches 37; the
+position window, not the speed or acceleration bounds, is what is active). A random draw of
+the richer family is scaled down by the window at its slow base harmonic, so it moves less:
+median 1106 (nine seeds) against 462 at 3 harmonics, 10 s. Both sides move: the ratio goes
+from 7.8x to 28x, 1.5x of it from the design. Run time at the defaults: about a minute
+(55-70 s measured on a loaded 2-core machine; the SLSQP iterations on 60 samples are most
+of it), 3x the cost units of the 3-harmonic, 10 s design; an API job reports its progress.
 """
 
 from __future__ import annotations
@@ -291,9 +301,9 @@ def _optimize(  # noqa: PLR0917
 def excitation(  # noqa: PLR0913
     params: UR5Params | None = None,
     *,
-    harmonics: int = 3,
-    period: float = 10.0,
-    n_samples: int = 40,
+    harmonics: int = 6,
+    period: float = 20.0,
+    n_samples: int = 60,
     q_center: ArrayLike | None = None,
     q_range: ArrayLike | float = _Q_HALF_RANGE,
     dq_max: ArrayLike | None = None,

@@ -95,8 +95,8 @@ _STIFFNESS = (
     "**Stiffness.** With the wrist-3 inertia of 1.3e-4 kg m^2 and Kd = 20 N m s/rad the "
     "closed loop has a pole near -1.5e5 1/s (the tests compute it): explicit fixed-step "
     "integration at 1 ms diverges at the first step, and a variable-step explicit solver "
-    "needs steps of about 1e-5 s. We integrate with LSODA (BDF for the tracking "
-    "laws, where LSODA stalls at order 1) and an analytic closed-loop Jacobian.\n"
+    "needs steps of about 1e-5 s. We integrate with ODEPACK's LSODA (scipy's `odeint`, "
+    "which switches to BDF on stiffness) and an analytic closed-loop Jacobian.\n"
 )
 _SPEED = (
     "**Speed.** Every scenario runs faster than real time; `benchmarks/simulation.py` "

@@ -8,13 +8,14 @@ continuous-time, as in the report, so the closed loop (:mod:`.closed_loop`)
     y = (q, dq, z),   dy/dt = (dq, ABA_plant(q, dq, tau(t, q, dq, z)), dz/dt(t, q, dq, z))
 
 (``z``: the controller's continuous states, e.g. the PID integral) is integrated with an
-implicit, error-controlled scipy solver (``method="auto"``: LSODA, or BDF for the tracking
-laws, on which LSODA stalls at order 1) and an analytic closed-loop Jacobian: Pinocchio's
-ABA derivatives of the plant chained with the controller's ``d tau / d(q, dq, z)``. The
-integration restarts at the controller's discrete update instants (the ILC updates every
-2.5 s; :mod:`.schedule`), never at the output or chunk boundaries, and the result is
-resampled on the uniform output grid ``t_k = k / output_rate`` by the solver's dense output
-(:mod:`.integrator`). So the streamed chunks and the one-shot run are the same computation.
+implicit, error-controlled solver (``method="auto"``: ODEPACK's LSODA over each span in one
+``scipy.integrate.odeint`` call, :mod:`.span`; or solve_ivp's LSODA, BDF, Radau stepped
+from Python) and an analytic closed-loop Jacobian: Pinocchio's ABA derivatives of the plant
+chained with the controller's ``d tau / d(q, dq, z)``. The integration restarts at the
+controller's discrete update instants (the ILC updates every 2.5 s; :mod:`.schedule`) and,
+with odeint, every 10 s of simulated time, never at the output or chunk boundaries, and
+gives the states on the uniform output grid ``t_k = k / output_rate`` (:mod:`.integrator`).
+So the streamed chunks and the one-shot run are the same computation.
 
 **Digital control.** ``control_rate`` (Hz) samples the controller: ``tau`` (and ``dz/dt``)
 are evaluated at ``t_k = k / control_rate`` and held (zero-order hold) while the plant is

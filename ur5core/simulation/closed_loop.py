@@ -13,6 +13,7 @@ are constants between samples, so they contribute no partial derivatives.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -71,8 +72,17 @@ class ClosedLoop:
         self.hold = ZeroOrderHold() if sampled else None
         self.evaluations = 0
         self.jacobian_evaluations = 0
-        self._eye6 = np.eye(6)
+        # d(dq)/d(dq) = I in every Jacobian: a template copied per call
+        self._jacobian0 = np.zeros((self.size, self.size))
+        self._jacobian0[:6, 6:12] = np.eye(6)
+        self._no_z = np.zeros(0)
         self._stops = (np.array(plant.q_min), np.array(plant.q_max)) if joint_limits else None
+        # Pinocchio's ABA itself when no friction enters (the result is copied into dy/dt)
+        self._aba = (
+            self.dynamics.aba_unchecked
+            if self.dynamics.has_friction
+            else functools.partial(pin.aba, self._model, self.dynamics.data)
+        )
 
     def initial_state(self, q0: F64, dq0: F64) -> F64:
         """(12 + n_z,) ``y(0)`` from ``q0``, ``dq0`` (6,) and the controller's initial states."""
@@ -113,37 +123,40 @@ class ClosedLoop:
         return tau, -END_STOP_STIFFNESS * past, -END_STOP_DAMPING * past
 
     def derivative(self, t: float, y: F64) -> F64:
-        """(12 + n_z,) ``dy/dt`` (a fresh array: the solvers keep it)."""
+        """(12 + n_z,) ``dy/dt`` (a fresh array: the solvers keep it).
+
+        The solver's hot path (one call per evaluation): no validation, the plant's ABA
+        called directly when it has no friction, one ``concatenate`` for the result.
+        """
         self.evaluations += 1
         q, dq = y[:6], y[6:12]
-        out = np.empty(self.size)
-        out[:6] = dq
         hold = self.hold
         if hold is not None:
             tau = hold.tau
         else:
-            tau = self.controller.torque(t, q, dq, y[12:])
+            tau = self.controller.torque(t, q, dq, y[12:] if self._n_z else self._no_z)
             if self._limit is not None:
                 tau = np.clip(tau, -self._limit, self._limit)
         if self._stops is not None:
             tau = tau + self.end_stop(q, dq)[0]
-        out[6:12] = self.dynamics.aba_unchecked(q, dq, tau)
+        ddq = self._aba(q, dq, tau)
+        if not self._n_z:
+            return np.concatenate((dq, ddq))
         if hold is not None:
-            out[12:] = hold.dz
-        elif self._n_z:
-            out[12:] = self.controller.state_derivative(t, q, dq, y[12:])
-        return out
+            return np.concatenate((dq, ddq, hold.dz))
+        return np.concatenate((dq, ddq, self.controller.state_derivative(t, q, dq, y[12:])))
 
     def jacobian(self, t: float, y: F64) -> F64:
         """(12 + n_z, 12 + n_z) ``d(dy/dt) / dy``."""
         self.jacobian_evaluations += 1
         q, dq, z = y[:6], y[6:12], y[12:]
-        J = np.zeros((self.size, self.size))
-        J[:6, 6:12] = self._eye6
+        J = self._jacobian0.copy()
         tau = self.hold.tau if self.hold is not None else self.torque(t, q, dq, z)
-        stop, stop_q, stop_dq = self.end_stop(q, dq)
-        ddq_dq, ddq_dv, minv = self._plant_derivatives(q, dq, tau + stop)
-        if self._stops is not None:
+        if self._stops is None:
+            ddq_dq, ddq_dv, minv = self._plant_derivatives(q, dq, tau)
+        else:
+            stop, stop_q, stop_dq = self.end_stop(q, dq)
+            ddq_dq, ddq_dv, minv = self._plant_derivatives(q, dq, tau + stop)
             ddq_dq = ddq_dq + minv * stop_q[None, :]
             ddq_dv = ddq_dv + minv * stop_dq[None, :]
         if self.hold is not None:
@@ -155,10 +168,10 @@ class ClosedLoop:
             # a clipped torque does not move with the state
             free = (np.abs(tau) < self._limit).astype(float)[:, None]
             tq, tdq, tz = tq * free, tdq * free, tz * free
-        J[6:12, :6] = ddq_dq + minv @ tq
-        J[6:12, 6:12] = ddq_dv + minv @ tdq
+        J[6:12, :6] = ddq_dq + minv.dot(tq)  # ndarray.dot: the same product as @, cheaper
+        J[6:12, 6:12] = ddq_dv + minv.dot(tdq)
         if self._n_z:
-            J[6:12, 12:] = minv @ tz
+            J[6:12, 12:] = minv.dot(tz)
             zq, zdq, zz = self.controller.state_jacobian(t, q, dq, z)
             J[12:, :6], J[12:, 6:12], J[12:, 12:] = zq, zdq, zz
         return J

@@ -28,6 +28,7 @@ from .options import SimOptions
 from .run import RunChunk, RunEvent, RunStatus, derived_signals, join_samples
 from .schedule import Schedule, Segment
 from .solvers import dense_states, make_solver
+from .span import integrate_span
 
 __all__ = ["Integrator"]
 
@@ -38,7 +39,12 @@ F64 = NDArray[np.float64]
 #: position accuracy is unchanged (every scenario stays within 5e-7 rad of a 1e-4 tighter
 #: run) with 1.5 to 3 times fewer steps.
 _ATOL_VEL = 100.0
-_SOLVERS: dict[str, Any] = {"LSODA": LSODA, "BDF": BDF, "Radau": Radau}
+_SOLVERS: dict[str, Any] = {"odeint": None, "LSODA": LSODA, "BDF": BDF, "Radau": Radau}
+#: [s] the longest span of one odeint call (spans end on its multiples, whatever the
+#: chunks asked for, so that a streamed run equals the one-shot one): a continuous run hands
+#: out its samples at least this often in simulated time. A restart costs LSODA about 60
+#: steps, some 6 % of a 10 s regulation run's; every scenario of the report fits in one span.
+SPAN = 10.0
 _EPS = 1e-9  # [s] time comparisons of grid samples and segment bounds
 
 
@@ -73,6 +79,12 @@ class _OutputBuffer:
             y = dense_states(solver, t).reshape(-1, self._size)
             self._append(t.copy(), y, held)
             self.next_index = k_hi
+
+    def take_rows(self, t: F64, y: F64, held: F64 | None) -> None:
+        """States ``y`` (m, n) at the next ``m`` grid samples ``t`` (m,)."""
+        if t.shape[0]:
+            self._append(t.copy(), y, held)
+            self.next_index += t.shape[0]
 
     def drain(self) -> tuple[list[F64], list[F64], list[F64 | None]]:
         """Every buffered block (times, states, held torques), emptying the buffer."""
@@ -131,9 +143,11 @@ class Integrator:
         # the last output sample seen, for the joint-limit crossings between blocks
         self._last_q: tuple[float, F64] | None = None
 
-    def run(self, chunk_duration: float) -> Iterator[RunChunk]:
-        """Integrate the whole run, yielding chunks of about ``chunk_duration`` [s]."""
+    def run(self, chunk_duration: float, *, chunks: bool = True) -> Iterator[RunChunk]:
+        """Integrate the whole run, yielding chunks of about ``chunk_duration`` [s] (none with
+        ``chunks=False``: the samples then only go to :attr:`parts`)."""
         t_start = time.perf_counter()
+        self._chunks = chunks
         opts = self._options
         self.loop = loop = ClosedLoop(
             self._plant,
@@ -155,10 +169,11 @@ class Integrator:
         y = loop.initial_state(self._q0, self._dq0)
         for segment in schedule.segments():
             held = self._enter_segment(segment, y)
-            solver = yield from self._integrate_segment(segment, y, held)
-            if self.status is not RunStatus.COMPLETED:
+            integrate = self._span_segment if self._solver is None else self._integrate_segment
+            end = yield from integrate(segment, y, held)
+            if self.status is not RunStatus.COMPLETED or end is None:
                 break
-            y = solver.y.copy()
+            y = end
             self.t_reached = segment.end
             self._resample()
             if self.status is not RunStatus.COMPLETED:
@@ -188,7 +203,7 @@ class Integrator:
     ) -> Generator[RunChunk, None, Any]:
         """Step the solver over the segment, resampling each step; yields the chunks due.
 
-        Returns the solver (its state at the segment's end when the run goes on).
+        Returns the state at the segment's end.
         """
         assert self.loop is not None
         loop, opts = self.loop, self._options
@@ -209,7 +224,53 @@ class Integrator:
             self._buffer.take_dense(solver, t_limit, held)
             if solver.t >= self._next_emit - _EPS:
                 yield from self._emit()
-        return solver
+        return solver.y.copy()
+
+    def _span_segment(
+        self, segment: Segment, y: F64, held: F64 | None
+    ) -> Generator[RunChunk, None, F64 | None]:
+        """``method="odeint"``: the segment in spans of at most :data:`SPAN` (one odeint call
+        each, ending on multiples of it); yields the chunks due after each.
+
+        Returns the state at the segment's end, None when the run stopped in it.
+        """
+        assert self.loop is not None
+        loop, opts, buffer = self.loop, self._options, self._buffer
+        t0 = segment.start
+        while t0 < segment.end:
+            t1 = min(segment.end, (math.floor(t0 / SPAN + _EPS) + 1) * SPAN)
+            if segment.end - t1 < _EPS:
+                t1 = segment.end
+            at_end = t1 == segment.end
+            # the end sample of the run belongs to the last segment, others' to the next one
+            upper = t1 - _EPS if at_end and not segment.last else t1 + _EPS
+            k_hi = int(np.searchsorted(buffer.grid, upper, side="right"))
+            out_t = buffer.grid[buffer.next_index : k_hi]
+            left = self._max_steps - self.steps
+            if left <= 0:
+                self._diverge(self._budget_reason(t0))
+                return None
+            part = integrate_span(loop.derivative, loop.jacobian, y, t0, t1, out_t, opts.rtol,
+                                  self._atol, left, opts.max_speed, self._cancel)  # fmt: skip
+            self.steps += part.steps
+            buffer.take_rows(part.rows, part.states, held)
+            self.t_reached = part.t_reached
+            if part.cancelled:
+                self.status = RunStatus.CANCELLED
+                self.reason = f"cancelled at t = {part.t_reached:.6g} s"
+            elif part.out_of_steps:
+                self._diverge(self._budget_reason(part.t_reached))
+            elif part.reason is not None:
+                self._diverge(part.reason)
+            if part.end is None:
+                return None
+            y, t0 = part.end, t1
+            if t1 >= self._next_emit - _EPS:
+                yield from self._emit()
+        return y
+
+    def _budget_reason(self, t: float) -> str:
+        return f"step budget of {self._max_steps} solver steps exhausted at t = {t:.6g} s"
 
     def _may_step(self, solver: Any) -> bool:
         """Whether to take another step: not diverged, not cancelled, within the budget."""
@@ -220,9 +281,7 @@ class Integrator:
             self.reason = f"cancelled at t = {solver.t:.6g} s"
             return False
         if self.steps >= self._max_steps:
-            self._diverge(
-                f"step budget of {self._max_steps} solver steps exhausted at t = {solver.t:.6g} s"
-            )
+            self._diverge(self._budget_reason(solver.t))
             return False
         return True
 
@@ -328,7 +387,7 @@ class Integrator:
         self._emitted_parts = len(self.parts)
         t_now, size = self.t_reached, self._chunk_duration
         self._next_emit = (math.floor(t_now / size + 1e-9) + 1) * size
-        if not new:
+        if not new or not self._chunks:
             return
         arrays = join_samples(new)
         m = int(arrays["t"].shape[0])

@@ -32,8 +32,10 @@ MAX_OUTPUT_RATE = 10000.0
 MAX_SAMPLES = 2_000_000
 MAX_CONTROL_RATE = 100000.0
 MAX_CONTROL_SAMPLES = 1_000_000
-#: The solvers ``method`` may name besides ``"auto"``.
-METHODS = ("LSODA", "BDF", "Radau")
+#: The solvers ``method`` may name besides ``"auto"`` (its choice: ``"odeint"``).
+#: ``"odeint"``: ODEPACK's LSODA over each span in one ``scipy.integrate.odeint`` call;
+#: the others: ``scipy.integrate.solve_ivp``'s solvers, stepped from Python.
+METHODS = ("odeint", "LSODA", "BDF", "Radau")
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,7 +68,9 @@ class SimOptions:
         max_torque: ``|tau|`` [N m] above which the run has diverged.
         max_steps: the solver's step budget; None: far above what a stable run needs
             (:meth:`step_budget`).
-        method: ``"auto"`` (LSODA, or BDF for the tracking laws) or one of :data:`METHODS`.
+        method: ``"auto"`` (``"odeint"``) or one of :data:`METHODS`. ``"odeint"`` checks
+            ``max_speed`` on the output samples and on every state the solver evaluates
+            (see :mod:`~ur5core.simulation.span`), the others on every solver step.
         label: JSON-friendly entries added to the run's ``config``.
         environment: the floor and boxes of the run's contact check (None: the default
             :class:`~ur5core.collision.Environment`, the floor at the mounting plane). The

@@ -180,15 +180,15 @@ def derived_signals(  # noqa: PLR0917 - the integrator's one call
     """
     m = t.shape[0]
     q, dq = y[:, :6], y[:, 6:12]
-    p = kinematics.fk(plant, q)[:, :3, 3] if m else np.zeros((0, 3))
+    p = kinematics.flange_positions_unchecked(plant, q) if m else np.zeros((0, 3))
     if isinstance(target, JointTarget):
         qd, dqd, ddqd = target.sample(t)
         if not m:
             p_d = np.zeros((0, 3))
         elif target.qd_const is not None:  # a set-point: its flange position once
-            p_d = np.tile(kinematics.fk(plant, qd[:1])[:, :3, 3], (m, 1))
+            p_d = np.tile(kinematics.flange_positions_unchecked(plant, qd[:1]), (m, 1))
         else:
-            p_d = kinematics.fk(plant, qd)[:, :3, 3]
+            p_d = kinematics.flange_positions_unchecked(plant, qd)
         e = qd - q
     else:
         assert isinstance(target, CartesianTarget)

@@ -26,6 +26,9 @@ from .run import EXTRA_KEYS, Run, RunChunk, RunStatus, join_samples
 __all__ = ["Simulation", "simulate"]
 
 
+_DEFAULT = UR5Params()  # frozen (read-only arrays): one instance to compare every run with
+
+
 def _params_json(p: UR5Params, default: UR5Params) -> Any:
     return "default" if p == default else p.to_dict()
 
@@ -88,10 +91,11 @@ class Simulation:
         self.plant = robot.params if opts.plant is None else opts.plant
         self.method = opts.method
         if self.method == "auto":
-            # LSODA is about twice as fast per simulated second on the regulation loops, but
-            # its BDF mode stalls at order 1 (steps of 1e-6 s) on a stiff loop driven by a
-            # moving reference (ffw_pd: 10^4 steps against BDF's 10^2); scipy's BDF does not.
-            self.method = "BDF" if controller.info.family == "tracking" else "LSODA"
+            # odeint steps the whole span in compiled code: 1.5 to 3.5 times less integration
+            # time than solve_ivp's LSODA or BDF stepped from Python (a whole run 1.3 - 2.3x),
+            # every scenario within 5e-7 rad of them (benchmarks/simulation.py). solve_ivp's LSODA
+            # stalls at order 1 on ffw_pd; odeint's LSODA does not (500 steps, BDF's 300).
+            self.method = "odeint"
         self.max_steps = opts.step_budget()
         self.q0 = controller.default_q0().copy() if opts.q0 is None else np.array(opts.q0)
         self.dq0 = np.zeros(6) if opts.dq0 is None else np.array(opts.dq0)
@@ -127,19 +131,18 @@ class Simulation:
     def result(self) -> Run:
         """The finished :class:`Run` (runs what is left of the simulation)."""
         if self._run is None:
-            if self._gen is None:
-                for _ in self.chunks(self.duration):
-                    pass
-            else:
-                for _ in self._gen:
-                    pass
+            with self._lock:
+                if self._gen is None:  # nobody streams: no chunks to assemble
+                    self._gen = self._generate(self.duration, chunks=False)
+            for _ in self._gen:
+                pass
             self._run = self._build()
         return self._run
 
-    def _generate(self, chunk_duration: float) -> Iterator[RunChunk]:
+    def _generate(self, chunk_duration: float, *, chunks: bool = True) -> Iterator[RunChunk]:
         # Floating-point warnings of a diverging run are expected (the run reports it), but
         # the errstate must not leak into the consumer's code between yields.
-        inner = self._integrator.run(chunk_duration)
+        inner = self._integrator.run(chunk_duration, chunks=chunks)
         while True:
             with np.errstate(all="ignore"):
                 try:
@@ -166,7 +169,7 @@ class Simulation:
         return info
 
     def _config(self) -> dict[str, Any]:
-        ctrl, opts, default = self.controller, self.options, UR5Params()
+        ctrl, opts, default = self.controller, self.options, _DEFAULT
         target = self._target
         config: dict[str, Any] = {
             "controller": ctrl.info.id,
@@ -190,7 +193,9 @@ class Simulation:
 
     def _build(self) -> Run:
         done = self._integrator
-        arrays = join_samples(done.parts)
+        # One part (one segment, not streamed in pieces): its arrays are the run's, uncopied
+        # (a streamed chunk holds a copy).
+        arrays = dict(done.parts[0]) if len(done.parts) == 1 else join_samples(done.parts)
         with np.errstate(all="ignore"):  # a diverged run may hold huge values
             metrics = compute_metrics(
                 arrays,
