@@ -12,15 +12,13 @@ from app.main import create_app
 
 from .conftest import make_settings, wait_status
 
-# Long enough (simulated 30 s at 200 Hz) to still be in flight when the test acts on it.
-# An ILC run updating every 0.1 s: a chunk per update (odeint hands out a continuous run's
-# samples once per 10 s span, which a 30 s pd_gravity run covers in a fraction of a second)
-LONG = {
-    "controller": "ilc_gravity",
-    "params": {"period": 0.1},
-    "duration": 30.0,
-    "output_rate": 200.0,
-}
+# In flight when the test acts on it, at any machine speed, and never diverging: the largest
+# sampled run the default limits allow (60 s at 2 kHz, 120,000 control samples, about 4.5 s
+# of work on a fast 2-core machine), which streams its samples as it goes (the solver restarts
+# at every control sample). A short-period ILC run (it diverges at 1.4 s simulated, in 0.07 s
+# of work) could end diverged before the cancel arrived.
+LONG = {"controller": "fbl_pid", "duration": 60.0, "output_rate": 200.0, "control_rate": 2000.0}
+LONG_SAMPLES = 60 * 200 + 1
 SHORT = {"controller": "pd_gravity", "duration": 0.2, "output_rate": 100.0}
 
 
@@ -44,8 +42,8 @@ def test_cancel_right_after_submit_ends_the_run_cancelled(client):
     assert r.status_code == 202, r.text
     view = wait_status(client, run_id, timeout=60)
     assert view["status"] == "cancelled", view
-    # Cancelled long before its end: far fewer samples than 30 s x 200 Hz.
-    assert view["n_samples"] < 30 * 200
+    # Cancelled before its end: fewer samples than 60 s x 200 Hz.
+    assert view["n_samples"] < LONG_SAMPLES
 
 
 def test_cancel_while_running_keeps_the_partial_data(client):
@@ -58,7 +56,7 @@ def test_cancel_while_running_keeps_the_partial_data(client):
     view = wait_status(client, run_id, timeout=60)
     assert view["status"] == "cancelled"
     data = client.get(f"/api/runs/{run_id}/data").json()
-    assert 0 < len(data["t"]) == view["n_samples"] < 30 * 200 + 1
+    assert 0 < len(data["t"]) == view["n_samples"] < LONG_SAMPLES
     # The samples are the first ones at 200 Hz: t = k / 200.
     assert data["t"][:3] == pytest.approx([0.0, 0.005, 0.01])
 

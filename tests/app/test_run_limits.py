@@ -74,14 +74,16 @@ def test_the_output_budget_names_its_setting(client, tmp_path):
 
 
 def test_a_run_longer_than_run_timeout_ends_timed_out_with_its_partial_data(client):
-    # Sampled control restarts the solver at every sample: 60,000 of them take well over the
-    # 1 s limit on any machine (a continuous 60 s pd_gravity run can finish within it).
+    # Sampled control restarts the solver at every sample: the 120,000 of the default
+    # UR5_MAX_CONTROL_SAMPLES take several times the 1 s limit (about 4.5 s on a fast 2-core
+    # machine); a continuous 60 s pd_gravity run can finish within it. The run is stable to
+    # its end (60,000 samples against a plant with armature 0.5 diverged at 10 s simulated,
+    # within the limit on a fast machine).
     body = {
         "controller": "fbl_pid",
         "duration": 60.0,
         "output_rate": 100.0,
-        "control_rate": 1000.0,
-        "plant": {"armature": 0.5},
+        "control_rate": 2000.0,
     }
     t0 = time.monotonic()
     run_id = client.post("/api/runs", json=body).json()["id"]
@@ -99,16 +101,17 @@ def test_a_run_longer_than_run_timeout_ends_timed_out_with_its_partial_data(clie
 
 def test_retry_after_is_estimated_from_the_running_runs_progress(tmp_path):
     """With the only worker busy and no queue, Retry-After is when the run is expected to
-    end; compared with when it really ends. The run is a sampled fbl_pid run (10,000 control
-    samples of equal cost, a few seconds of work; 4,000 took about 1.4 s with odeint, an
-    estimate of 1 s) so that it is still running, at any machine speed, when the second
-    request arrives; a continuous 20 s pd_gravity run took 0.1 s and sometimes ended first.
-    The estimate is linear in the progress."""
+    end; compared with when it really ends. The run is the largest sampled run the default
+    limits allow (fbl_pid, 60 s at 2 kHz: 120,000 control samples of equal cost, about 4.5 s
+    of work on a fast 2-core machine; 10,000 took 0.3 s there, and the estimate rounded to
+    1 s) so that it is still running when the second request arrives; a continuous 20 s
+    pd_gravity run took 0.1 s and sometimes ended first. The estimate is linear in the
+    progress."""
     settings = make_settings(tmp_path, queue_size=0, run_timeout=600)
     body = {
         "controller": "fbl_pid",
-        "duration": 10.0,
-        "control_rate": 1000.0,
+        "duration": 60.0,
+        "control_rate": 2000.0,
         "output_rate": 100.0,
     }
     with TestClient(create_app(settings)) as client:

@@ -50,6 +50,15 @@ _ZERO6 = np.zeros(6)
 Q0_CARTESIAN = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 
 
+def _running_sum(x: F64) -> F64:
+    """``x`` summed cumulatively over axis 0, in place: ``np.cumsum(x, axis=0)`` (the same
+    additions in the same order), which is about ten times slower on (6, 3, N) arrays (timed at
+    N = 5001: 340 us against 32)."""
+    for i in range(1, x.shape[0]):
+        np.add(x[i], x[i - 1], out=x[i])
+    return x
+
+
 def _pd() -> Any:
     return param(
         PD_REPORT, "vector3", -P_BOUND, P_BOUND, "m", "flange position set-point p_d (base)"
@@ -284,9 +293,10 @@ class IOFeedbackLinearization(Cartesian):
         x_e, y_e, z_all, o = kinematics.frame_axes_unchecked(self.model, q)
         z, o_e = z_all[:6], o[6]
         dqc = np.ascontiguousarray(dq.T)[:, None]  # (6, 1, N)
-        w = np.cumsum(z * dqc, axis=0)  # w_1 .. w_6
-        v = np.zeros((7, 3, n))  # v_0 .. v_6
-        np.cumsum(cross_columns(w, o[1:] - o[:6]), axis=0, out=v[1:])
+        w = _running_sum(z * dqc)  # w_1 .. w_6
+        v = np.empty((7, 3, n))  # v_0 .. v_6
+        v[0] = 0.0
+        v[1:] = _running_sum(cross_columns(w, o[1:] - o[:6]))
         dz = np.empty((6, 3, n))
         dz[0] = 0.0  # w_0 = 0
         dz[1:] = cross_columns(w[:5], z[1:])
