@@ -392,12 +392,14 @@ def collision(
     Returns:
         :class:`Collision` with batch shape ``q.shape[:-1]``.
     """
-    if not (  # the fast path of as_joints: a finite float64 (..., 6) array (a nan/inf sums so;
-        # a Python sum of one configuration's six floats costs a fifth of numpy's)
+    if not (  # the fast path of as_joints: a finite float64 (..., 6) array (one configuration:
+        # a nan/inf sums so, and a Python sum of six floats costs a fifth of numpy's; a sum of
+        # huge finite values overflows to inf and takes the checked path, which accepts them;
+        # a batch: isfinite, which cannot overflow and warn)
         type(q) is np.ndarray
         and q.dtype == np.float64
         and q.shape[-1:] == (6,)
-        and math.isfinite(sum(q.tolist()) if q.ndim == 1 else q.sum())
+        and (math.isfinite(sum(q.tolist())) if q.ndim == 1 else bool(np.isfinite(q).all()))
     ):
         q = as_joints(q)
     if environment is None:

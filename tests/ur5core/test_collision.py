@@ -313,3 +313,20 @@ def test_an_empty_batch_has_empty_results_of_its_shape(params, shape) -> None:
     out = col.collision(params, np.zeros((*shape, 6)))
     assert out.colliding.shape == out.min_distance.shape == shape
     assert out.pairs == np.empty(shape).tolist()
+
+
+def test_huge_finite_angles_are_checked_without_an_overflow_warning(params) -> None:
+    """Joint angles of 1e308 rad are finite: a batch of them is checked like each one alone
+    (the single configuration takes the checked path), with warnings as errors (the batch's
+    finiteness test once summed them, which overflowed and warned); a NaN is still refused."""
+    q = np.array([[1e308] * 6, [-1e308, 1e308, 0.5, -0.5, 1e307, 2.0]])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        batch = col.collision(params, q)
+        singles = [col.collision(params, row) for row in q]
+    np.testing.assert_array_equal(batch.min_distance, [s.min_distance for s in singles])
+    assert batch.colliding.tolist() == [bool(s.colliding) for s in singles]
+    with pytest.raises(ur5core.NonFiniteError, match="finite"):
+        col.collision(params, np.vstack([q, np.full(6, np.nan)]))
