@@ -49,13 +49,23 @@ def test_a_colliding_ghost_is_tinted_and_the_toggle_hides_it(live_server, page) 
     page.wait_for_selector("canvas", timeout=30_000)
     assert wait_for(lambda: scene_state(live_server)["clients"] >= 1)
     close_notices(page)
+    # As a user does: type a joint, see it applied (the scene's state and its box), then the
+    # next. Typed all at once, the six did not all reach the scene within 30 s once, on a
+    # clean clone under load (cause not found: viser sends no update for a box whose value
+    # is unchanged); a joint that does not apply now fails here, named with what it shows.
     for j, v in enumerate(Q_FREE):
         box = joint_input(page, f"q{j + 1}")
         box.fill(f"{np.degrees(v):.1f}")
         box.press("Enter")
-    assert wait_for(
-        lambda: np.allclose(scene_state(live_server)["view"]["q"], Q_FREE, atol=2e-3), timeout=30
-    )
+        assert wait_for(
+            lambda j=j, v=v, box=box: (
+                abs(scene_state(live_server)["view"]["q"][j] - v) < 2e-3
+                and abs(float(box.input_value()) - np.degrees(v)) < 0.06
+            ),
+            timeout=30,
+        ), (j, scene_state(live_server)["view"]["q"], box.input_value())
+    state = scene_state(live_server)
+    assert np.allclose(state["view"]["q"], Q_FREE, atol=2e-3), state["view"]["q"]
     view = scene_state(live_server)["view"]
     colliding = np.array(view["colliding"])
     ghosts = view["ghosts"]
