@@ -6,7 +6,7 @@ CHROMIUM ?= /usr/bin/chromium
 NGINX    ?= /usr/sbin/nginx
 NODE     ?= node
 
-.PHONY: run docs test test-fast test-js lint bench mutation reproduce clean chromium nginx node docker
+.PHONY: run docs test test-fast test-js lint bench mutation mutation-sample reproduce clean chromium nginx node docker
 
 # A failed `venv` (Debian without python3-venv) leaves a half-made .venv: remove it, so the
 # next run retries and shows the same cause instead of "No module named pip".
@@ -139,6 +139,18 @@ mutation: $(VENV)/.installed-mutation
 	$(BIN)/mutmut run --max-children $(MUTATION_CHILDREN) \
 		$(foreach m,$(MUTATE),"$(subst /,.,$(patsubst %.py,%,$(patsubst %/,%,$(m)))).*")
 	$(BIN)/mutmut results --all true | $(BIN)/python tools/mutation_score.py $(MUTATE)
+
+# A seeded random sample of the mutants of all of ur5core/, stratified by area, and the
+# whole package's estimated score with 95 % intervals (tools/mutation_sample.py; docs/testing.md).
+SAMPLE ?= 300
+SEED ?= 1
+mutation-sample: $(VENV)/.installed-mutation
+	$(BIN)/python tools/mutation_sample.py generate --children $(MUTATION_CHILDREN)
+	mkdir -p mutants
+	$(BIN)/python tools/mutation_sample.py draw --sample $(SAMPLE) --seed $(SEED) > mutants/sample.txt
+	test -s mutants/sample.txt  # an empty list would make mutmut run every mutant
+	$(BIN)/mutmut run --max-children $(MUTATION_CHILDREN) $$(cat mutants/sample.txt)
+	$(BIN)/mutmut results --all true | $(BIN)/python tools/mutation_sample.py report mutants/sample.txt
 
 reproduce: $(VENV)/.installed
 	$(BIN)/ur5 reproduce

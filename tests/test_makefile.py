@@ -211,3 +211,30 @@ def test_mutation_installs_its_extra_and_runs_mutmut_on_the_chosen_modules(proje
     assert installs(calls(project)) == []
     assert make(project, "test").returncode == 0
     assert not any("mutmut" in line for line in calls(project))
+
+
+def test_mutation_sample_runs_mutmut_on_exactly_the_drawn_names(project: Path) -> None:
+    # A python stand-in whose `draw` prints two names, as the tool does one per line.
+    python = project / ".venv" / "bin" / "python"
+    names = "ur5core.ik.x_a__mutmut_1\\nur5core.ik.x_b__mutmut_2\\n"
+    drawing = f'case "$*" in *" draw "*) printf "{names}";; esac\n'
+    python.write_text(python.read_text().replace("exit 0\n", drawing + "exit 0\n"))
+    result = make(project, "mutation-sample", SAMPLE="40", SEED="7")
+    assert result.returncode == 0, result.stdout + result.stderr
+    lines = calls(project)
+    assert installs(lines) == ["python -m pip install --quiet -e .[test,docs,mutation]"]
+    assert lines[1:4] == [
+        "python tools/mutation_sample.py generate --children 1",
+        "python tools/mutation_sample.py draw --sample 40 --seed 7",
+        "mutmut run --max-children 1 ur5core.ik.x_a__mutmut_1 ur5core.ik.x_b__mutmut_2",
+    ]
+    assert sorted(lines[4:]) == [
+        "mutmut results --all true",
+        "python tools/mutation_sample.py report mutants/sample.txt",
+    ]
+
+
+def test_mutation_sample_stops_before_mutmut_when_nothing_is_drawn(project: Path) -> None:
+    result = make(project, "mutation-sample")  # the plain stand-in draws nothing
+    assert result.returncode != 0
+    assert not any(line.startswith("mutmut") for line in calls(project))

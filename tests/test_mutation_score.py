@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import subprocess
@@ -12,12 +11,10 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "tools" / "mutation_score.py"
-_spec = importlib.util.spec_from_file_location("mutation_score", SCRIPT)
-assert _spec is not None and _spec.loader is not None
-mutation_score = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(mutation_score)
+from tests.tool_loader import TOOLS, load_tool
+
+SCRIPT = TOOLS / "mutation_score.py"
+mutation_score = load_tool("mutation_score")
 
 RESULTS = """\
     ur5core.metrics.x_rms__mutmut_1: killed
