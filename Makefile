@@ -141,7 +141,8 @@ mutation: $(VENV)/.installed-mutation
 	$(BIN)/mutmut results --all true | $(BIN)/python tools/mutation_score.py $(MUTATE)
 
 # A seeded random sample of the mutants of all of ur5core/, stratified by area, and the
-# whole package's estimated score with 95 % intervals (tools/mutation_sample.py; docs/testing.md).
+# whole package's estimated score with 95 % intervals (tools/mutation_sample.py; docs/testing.md):
+# judged by the fast tests, then with the survivors of the closed-loop areas judged by their own.
 SAMPLE ?= 300
 SEED ?= 1
 mutation-sample: $(VENV)/.installed-mutation
@@ -151,6 +152,8 @@ mutation-sample: $(VENV)/.installed-mutation
 	test -s mutants/sample.txt  # an empty list would make mutmut run every mutant
 	$(BIN)/mutmut run --max-children $(MUTATION_CHILDREN) $$(cat mutants/sample.txt)
 	$(BIN)/mutmut results --all true | $(BIN)/python tools/mutation_sample.py report mutants/sample.txt
+	$(BIN)/mutmut results --all true | $(BIN)/python tools/mutation_sample.py rejudge mutants/sample.txt \
+		| $(BIN)/python tools/mutation_sample.py report --own-tests mutants/sample.txt
 
 reproduce: $(VENV)/.installed
 	$(BIN)/ur5 reproduce

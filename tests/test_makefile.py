@@ -228,9 +228,15 @@ def test_mutation_sample_runs_mutmut_on_exactly_the_drawn_names(project: Path) -
         "python tools/mutation_sample.py draw --sample 40 --seed 7",
         "mutmut run --max-children 1 ur5core.ik.x_a__mutmut_1 ur5core.ik.x_b__mutmut_2",
     ]
-    assert sorted(lines[4:]) == [
+    # The ends of the two pipes: they log in either order within each.
+    assert sorted(lines[4:6]) == [
         "mutmut results --all true",
         "python tools/mutation_sample.py report mutants/sample.txt",
+    ]
+    assert sorted(lines[6:]) == [
+        "mutmut results --all true",
+        "python tools/mutation_sample.py rejudge mutants/sample.txt",
+        "python tools/mutation_sample.py report --own-tests mutants/sample.txt",
     ]
 
 

@@ -142,7 +142,7 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
     # ik: 8 mutants, 3 judged (killed + timeout, survived); the unchecked one left out.
     assert rows["kinematics/IK"][:6] == ["8", "3", "2", "1", "0", "66.7%"]
     assert rows["studies"][:6] == ["2", "2", "1", "1", "1", "50.0%"]
-    assert "(not judged by unit tests)" in run.stdout
+    assert "(not judged by unit tests)" in run.stdout and "judged by the fast tests" in run.stdout
     assert rows["overall, unit-judged areas"][:3] == ["8", "3", "66.7%"]
     assert "ur5core.ik.x_f__mutmut_3: survived" in run.stdout
     assert "1 mutants of the sample not checked" in run.stdout
@@ -157,3 +157,37 @@ def test_draw_without_mutants_is_an_error(tmp_path: Path) -> None:
         cwd=tmp_path,
     )
     assert run.returncode == 1 and "run `generate` first" in run.stderr
+
+
+KILLER = """\
+import os
+
+
+def test_the_spec():
+    assert os.environ["MUTANT_UNDER_TEST"] != "ur5core.studies.spec.x_f__mutmut_1"
+"""
+
+
+def test_rejudge_runs_the_areas_own_tests_on_their_survivors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "test_own.py").write_text(KILLER)
+    monkeypatch.setattr(mutation_sample, "OWN_TESTS", {"studies": ("test_own.py",)})
+    studies = _names("ur5core.studies.spec", 3)
+    results = {studies[0]: "no tests", studies[1]: "survived", studies[2]: "killed"}
+    results["ur5core.ik.x_f__mutmut_1"] = "survived"  # not an area of OWN_TESTS: kept
+    updated = mutation_sample.rejudge(results, [*studies, "ur5core.ik.x_f__mutmut_1"], tmp_path)
+    assert updated == {**results, studies[0]: "killed"}
+
+
+def test_rejudge_refuses_when_the_clean_run_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "test_own.py").write_text("def test_broken():\n    assert False\n")
+    monkeypatch.setattr(mutation_sample, "OWN_TESTS", {"studies": ("test_own.py",)})
+    name = "ur5core.studies.spec.x_f__mutmut_1"
+    with pytest.raises(RuntimeError, match="clean run of test_own.py fails"):
+        mutation_sample.rejudge({name: "survived"}, [name], tmp_path)
+    monkeypatch.setattr(mutation_sample, "OWN_TESTS", {"studies": ("test_gone.py",)})
+    with pytest.raises(FileNotFoundError, match="test_gone.py"):
+        mutation_sample.rejudge({name: "survived"}, [name], tmp_path)

@@ -8,11 +8,18 @@ at least ``--minimum`` each, estimates the whole package's score with a confiden
     python tools/mutation_sample.py draw --sample 300 --seed 1 > sample.txt
     mutmut run $(cat sample.txt)
     mutmut results --all true | python tools/mutation_sample.py report sample.txt
+    mutmut results --all true | python tools/mutation_sample.py rejudge sample.txt \\
+        | python tools/mutation_sample.py report --own-tests sample.txt
 
 ``draw`` reads every mutant name from mutmut's ``mutants/**/*.meta`` files. ``report`` prints
 per area and overall the killed and survived mutants of the sample, the score, its 95 %
 Wilson interval, the overall score weighted by each area's mutant count, and the survivors.
 Statuses count as in ``tools/mutation_score.py`` (a timeout is killed, "no tests" survived).
+
+The judges are ``[tool.mutmut]``'s fast tests, which leave out the closed-loop test files;
+the areas whose own tests are those files (``OWN_TESTS``) would then "survive" by default.
+``rejudge`` runs each of their surviving mutants of the sample again under those files, a
+fresh ``pytest`` process per mutant with ``MUTANT_UNDER_TEST`` set, as mutmut's runner does.
 """
 
 from __future__ import annotations
@@ -20,7 +27,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import random
+import subprocess
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -74,6 +83,15 @@ AREAS: dict[str, tuple[str, ...]] = {
 # Areas whose own tests are only the closed-loop files that [tool.mutmut] leaves out
 # (docs/testing.md): their score is reported, but kept out of the unit-judged estimate.
 NOT_JUDGED = frozenset({"studies", "reproduce"})
+# Area -> its own tests among the files [tool.mutmut] leaves out; `rejudge` runs them on the
+# area's survivors.
+OWN_TESTS: dict[str, tuple[str, ...]] = {
+    "simulation": ("tests/ur5core/test_simulation.py", "tests/ur5core/test_trajectory.py"),
+    "analysis": ("tests/ur5core/test_analysis.py",),
+    "identification": ("tests/ur5core/test_identification.py",),
+    "studies": ("tests/ur5core/test_studies.py",),
+    "reproduce": ("tests/ur5core/test_reproduce.py",),
+}
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 
 
@@ -202,8 +220,6 @@ def population_by_area(names: list[str]) -> dict[str, int]:
 def generate(children: int) -> None:
     """Generate mutmut's mutants of the configured sources, without running any: the first
     step of ``mutmut run`` (mutmut 3 has no command for it). Files already mutated are kept."""
-    import os
-
     from mutmut.__main__ import create_mutants, store_lines_covered_by_tests
     from mutmut.configuration import config, get_mutants_dir
     from mutmut.mutation.trampoline import set_mutant_under_test
@@ -220,21 +236,55 @@ def generate(children: int) -> None:
     sys.stderr.write(f"{stats.mutated} files mutated, {stats.unmodified} unchanged\n")
 
 
-def _report(rows: list[AreaEstimate], survivors: list[str], out: list[str]) -> None:
+def _pytest(files: tuple[str, ...], mutant: str, mutants_dir: Path) -> int:
+    """The exit code of the fast tests of ``files`` run on ``mutant`` ("": none), in a fresh
+    process in mutmut's folder, where ``ur5core`` is the mutated copy."""
+    command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"]
+    command += ["-m", "not slow and not e2e", *files]
+    env = {**os.environ, "MUTANT_UNDER_TEST": mutant}
+    return subprocess.run(
+        command, cwd=mutants_dir, env=env, capture_output=True, check=False
+    ).returncode
+
+
+def rejudge(results: dict[str, str], sample: list[str], mutants_dir: Path) -> dict[str, str]:
+    """The results with each survivor of the sample in an area of ``OWN_TESTS`` judged again
+    by those tests: killed when they fail (as mutmut counts a non-zero exit), else kept."""
+    updated = dict(results)
+    for area, files in OWN_TESTS.items():
+        missing = [f for f in files if not (mutants_dir / f).exists()]
+        if missing:
+            raise FileNotFoundError(f"{missing} not in {mutants_dir}/: run `mutmut run` first")
+        todo = [n for n in sample if results.get(n) in SURVIVED and area_of(module_of(n)) == area]
+        if not todo:
+            continue
+        if _pytest(files, "", mutants_dir) != 0:
+            raise RuntimeError(f"the clean run of {' '.join(files)} fails: cannot judge {area}")
+        for name in todo:
+            if _pytest(files, name, mutants_dir) != 0:
+                updated[name] = "killed"
+    return updated
+
+
+def _report(rows: list[AreaEstimate], survivors: list[str], own_tests: bool) -> list[str]:
+    judges = (
+        "the fast tests and each area's own tests (`rejudge`)" if own_tests else "the fast tests"
+    )
+    out = [f"judged by {judges}"]
     head = f"{'area':28} {'mutants':>8} {'sample':>7} {'killed':>7} {'survived':>9} {'no tests':>9}"
     out.append(f"{head} {'score':>7}  95 % Wilson")
     for r in rows:
         n = r.killed + r.survived
         ratio = r.killed / n if n else math.nan
         low, high = wilson(r.killed, n)
-        mark = "  (not judged by unit tests)" if r.area in NOT_JUDGED else ""
+        mark = "  (not judged by unit tests)" if r.area in NOT_JUDGED and not own_tests else ""
         line = f"{r.area:28} {r.population:8d} {n:7d} {r.killed:7d} {r.survived:9d} {r.no_tests:9d}"
-        line += f" {ratio:7.1%}"
-        out.append(f"{line}  {low:.1%} - {high:.1%}{mark}")
-    for label, kept in (
-        ("overall, unit-judged areas", [r for r in rows if r.area not in NOT_JUDGED]),
-        ("overall, every area", rows),
-    ):
+        out.append(f"{line} {ratio:7.1%}  {low:.1%} - {high:.1%}{mark}")
+    overall = [("overall", rows)]
+    if not own_tests:
+        unit = [r for r in rows if r.area not in NOT_JUDGED]
+        overall = [("overall, unit-judged areas", unit), ("overall, every area", rows)]
+    for label, kept in overall:
         p, low, high = stratified_interval(kept)
         judged = sum(r.killed + r.survived for r in kept)
         mutants = sum(r.population for r in kept)
@@ -244,9 +294,10 @@ def _report(rows: list[AreaEstimate], survivors: list[str], out: list[str]) -> N
         f"\nsurviving mutants of the sample ({len(survivors)}; `mutmut show NAME` prints the diff):"
     )
     out.append("\n".join(f"  {s}" for s in survivors) if survivors else "  none")
+    return out
 
 
-def main(argv: list[str]) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mutants", type=Path, default=Path("mutants"), help="mutmut's folder")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -256,11 +307,18 @@ def main(argv: list[str]) -> int:
     pick.add_argument("--sample", type=int, default=300)
     pick.add_argument("--seed", type=int, default=1)
     pick.add_argument("--minimum", type=int, default=20, help="at least this many per area")
+    again = commands.add_parser("rejudge", help="judge survivors again by their area's own tests")
+    again.add_argument("sample_file", type=Path)
     rep = commands.add_parser(
-        "report", help="score a sample from `mutmut results --all true` on stdin"
+        "report", help="score a sample (`mutmut results --all true` on stdin)"
     )
     rep.add_argument("sample_file", type=Path)
-    args = parser.parse_args(argv)
+    rep.add_argument("--own-tests", action="store_true", help="the results come from `rejudge`")
+    return parser
+
+
+def main(argv: list[str]) -> int:
+    args = _parser().parse_args(argv)
     if args.command == "generate":
         generate(args.children)
         return 0
@@ -273,11 +331,14 @@ def main(argv: list[str]) -> int:
         return 0
     sample = args.sample_file.read_text().split()
     results = parse(sys.stdin.read().splitlines())
+    if args.command == "rejudge":
+        updated = rejudge(results, sample, args.mutants)
+        print("\n".join(f"    {n}: {s}" for n, s in sorted(updated.items())))
+        return 0
     rows = estimate(results, sample, population_by_area(names))
     survivors = sorted(f"{n}: {results[n]}" for n in sample if results.get(n) in SURVIVED)
     unchecked = sum(1 for n in sample if results.get(n) not in KILLED | SURVIVED)
-    out: list[str] = []
-    _report(rows, survivors, out)
+    out = _report(rows, survivors, args.own_tests)
     if unchecked:
         out.append(f"\n{unchecked} mutants of the sample not checked (left out of the scores)")
     print("\n".join(out))
