@@ -292,6 +292,7 @@ def test_robot_method_is_the_module_function(params) -> None:
         lambda p: col.collision(p, "q"),
         lambda p: col.collision(p, np.zeros(6), environment={"floor_z": 0}),
         lambda p: col.collision(p, np.zeros(6), margin=np.inf),
+        lambda p: col.collision(p, np.zeros(6), margin="1 cm"),
         lambda p: Environment(floor_z=np.nan),
         lambda p: Environment(boxes=(Box((1, 1, 1)), Box((1, 1, 1)))),
         lambda p: Environment(boxes=(Box((1, 1, 1), name=FLOOR),)),

@@ -7,6 +7,8 @@ the geometry of the meshes (how far a vertex can be from a joint axis).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -23,6 +25,13 @@ QD = np.array([PI / 4, PI / 2, PI / 8, PI / 3, PI / 4, PI / 5])  # the report's 
 UPRIGHT = np.array([0.0, -PI / 2, 0.0, -PI / 2, 0.0, 0.0])
 # Flange pointing down 10 cm above the floor: four branches put the upper arm through it.
 T_LOW = np.array([[1.0, 0, 0, 0.45], [0, -1.0, 0, 0.1], [0, 0, -1.0, 0.1], [0, 0, 0, 1]])
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _fresh_motion_tables() -> None:
+    """Empty the per-geometry cache of the lever-arm tables once, so that this file computes
+    them: a cached table would hide a mutant of the computation (docs/testing.md)."""
+    clearance._MOTION.clear()
 
 
 @pytest.fixture(scope="module")
@@ -113,6 +122,23 @@ def test_lever_arms_bound_every_mesh_vertex_around_its_joint_axis(meshes, rng) -
                     assert radial.max() <= R[b, j - 1] + 1e-9, (j, link)
                 else:
                     assert R[b, j - 1] == 0.0
+
+
+@pytest.mark.parametrize("scale", [1.0, 1.3])
+def test_lever_arms_follow_their_definition(scale: float) -> None:
+    """R_jb = |a_j| + sum_{m=j+1..b} hypot(a_m, d_m) + rho_b (the module's docstring), rho_b
+    the farthest hull vertex of link b from its frame's origin; on the UR5 and a longer arm."""
+    p = ur5core.UR5Params()
+    p = p.replace(a=np.asarray(p.a) * scale, d=np.asarray(p.d) * scale)
+    clearance._MOTION.clear()
+    R = clearance.lever_arms(p)
+    hulls = clearance.link_hulls()
+    for b in range(1, 7):
+        rho = max(float(np.linalg.norm(v)) for v in hulls[b])
+        for j in range(1, 7):
+            links = sum(math.hypot(p.a[m - 1], p.d[m - 1]) for m in range(j + 1, b + 1))
+            expected = abs(p.a[j - 1]) + links + rho if j <= b else 0.0
+            assert R[b, j - 1] == pytest.approx(expected, abs=1e-12), (j, b)
 
 
 BOX_ENV = Environment(boxes=(Box((0.4, 0.4, 0.1), (-0.5, -0.1, 0.2), name="table"),))
@@ -356,3 +382,19 @@ def test_pair_motion_refuses_a_pair_it_would_bound_wrongly(robot, pair) -> None:
     changes: a contact skipped); an unknown first name has no joints at all."""
     with pytest.raises(InvalidParameterError, match=r"pair_names\[1\]"):
         clearance.pair_motion(robot.params, (("base_link", "floor"), pair))
+
+
+def test_a_diverged_runs_contact_check_reads_its_samples_up_to_the_first_nan(robot) -> None:
+    """``contact_check`` of a run whose state turns NaN: the smallest distance over the finite
+    samples, each checked on its own by ``collision``; the first colliding one is the event."""
+    from ur5core.simulation.contact import contact_check
+
+    t = np.linspace(0.0, 1.0, 12)
+    q = np.linspace(UPRIGHT, QD, 12)
+    q[8:] = np.nan
+    arrays = {"t": t, "q": q, "qd": np.tile(QD, (12, 1))}
+    events, smallest = contact_check(robot.params, arrays, BOX_ENV)
+    each = ur5core.collision.collision(robot.params, q[:8], BOX_ENV)
+    assert smallest == pytest.approx(each.min_distance.min(), abs=1e-3)  # path_clearance's tol
+    hits = np.flatnonzero(each.colliding)
+    assert [e.t for e in events] == ([t[hits[0]]] if hits.size else [])

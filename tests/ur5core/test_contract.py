@@ -158,3 +158,16 @@ def test_results_are_frozen(robot, states) -> None:
 def test_ur5_rejects_what_is_not_a_description(params) -> None:
     with pytest.raises(ur5core.UR5Error, match="UR5Params"):
         ur5core.UR5(params)
+
+
+def test_the_package_loads_its_submodules_lazily_and_refuses_other_names() -> None:
+    """``ur5core.<submodule>`` is the submodule, loaded on first use (the package's module
+    ``__getattr__``, called here directly: the submodules are already loaded); any other
+    name is an AttributeError, as for any module, so ``getattr(..., default)`` works."""
+    import importlib
+
+    for name in ("metrics", "scenarios", "simulation", "controllers"):
+        assert ur5core.__getattr__(name) is importlib.import_module(f"ur5core.{name}")
+    with pytest.raises(AttributeError, match="module 'ur5core' has no attribute 'no_such_name'"):
+        ur5core.__getattr__("no_such_name")
+    assert getattr(ur5core, "no_such_name", None) is None

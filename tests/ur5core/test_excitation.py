@@ -102,3 +102,29 @@ def test_default_design_beats_random_trajectories_of_the_shorter_family_too(defa
     other = FourierTrajectory(d.trajectory.q0, np.zeros((6, 3)), np.zeros((6, 3)), 10.0)
     median = float(np.median(random_conditions(dataclasses.replace(d, trajectory=other))))
     assert median / _svd_condition(d.trajectory) >= 10.0, median
+
+
+def test_a_colliding_trajectory_is_shrunk_to_within_a_bisection_step_of_the_floor():
+    """The shoulder swinging +-2 rad from the upright arm hits the floor; ``shrink_until_clear``
+    scales its oscillation down by bisection (8 halvings): the result is clear and 1/256 more
+    collides, both checked with ur5core.collision on 4000 samples of the period."""
+    from ur5core.identification.safety import shrink_until_clear
+
+    q0 = np.array([0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0])
+    a, b = np.zeros((6, 2)), np.zeros((6, 2))
+    a[1, 0] = 2.0 * (2 * np.pi / 10.0)  # velocity amplitude: a position amplitude of 2 rad
+    t = np.linspace(0.0, 10.0, 4000, endpoint=False)
+
+    def colliding(s: float) -> bool:
+        q = idn.FourierTrajectory(q0, a * s, b * s, 10.0).evaluate(t)[0]
+        return bool(collision(NOMINAL, q).colliding.any())
+
+    assert colliding(1.0)
+    shrunk = shrink_until_clear(NOMINAL, idn.FourierTrajectory(q0, a, b, 10.0))
+    assert shrunk is not None
+    s = shrunk.a[1, 0] / a[1, 0]
+    assert np.count_nonzero(shrunk.a) == 1 and not shrunk.b.any()
+    assert not colliding(s) and colliding(s + 1 / 256)
+    inside = q0.copy()
+    inside[1] = 0.5  # the upper arm below the mounting plane: no scale can help
+    assert shrink_until_clear(NOMINAL, idn.FourierTrajectory(inside, a, b, 10.0)) is None

@@ -6,6 +6,7 @@ simulator, from the dynamics alone (equilibria solved with scipy's fsolve).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -221,3 +222,15 @@ def test_params_spec_applies_in_order() -> None:
 def test_bad_scenario_overrides_raise(overrides: dict) -> None:
     with pytest.raises(ur5core.UR5Error):
         scenarios.build("4.1.1", **overrides)
+
+
+def test_a_scenario_plant_spec_changes_the_robot_given(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A scenario's ``plant`` spec is how the simulated arm differs from the robot it runs on
+    (``build``): applied to that robot's parameters, here a 2 kg payload, not to the nominal."""
+    sc = dataclasses.replace(scenarios.get("4.1.1"), plant={"armature": 0.25})
+    monkeypatch.setitem(scenarios._SCENARIOS, "4.1.1", sc)
+    loaded = UR5Params().with_payload(2.0)
+    sim = scenarios.build("4.1.1", robot=ur5core.UR5(loaded))
+    np.testing.assert_array_equal(sim.plant.armature, np.full(6, 0.25))
+    np.testing.assert_array_equal(sim.plant.masses, loaded.masses)
+    assert sim.plant.masses[5] == UR5Params().masses[5] + 2.0

@@ -108,6 +108,32 @@ def test_step_budget_grows_with_the_run() -> None:
     assert SimOptions(max_steps=7).step_budget() == 7
 
 
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [
+        ({"plant": "heavy"}, "plant must be a UR5Params, got str"),
+        ({"duration": -1.0}, r"duration must lie in \(0, "),
+        ({"output_rate": 0.0}, r"output_rate must lie in \(0, "),
+        ({"torque_limits": 1}, "torque_limits must be a boolean, got int"),
+        ({"joint_limits": "yes"}, "joint_limits must be a boolean, got str"),
+        ({"rtol": 2.0}, r"rtol must lie in \(0, 1\], got 2.0"),
+        ({"atol": 0.0}, r"atol must lie in \(0, 1\], got 0.0"),
+        ({"max_speed": -1.0}, r"max_speed must lie in \(0, 1e\+06\]"),
+        ({"max_torque": np.inf}, r"max_torque must lie in \(0, 1e\+12\]"),
+        ({"max_steps": 0}, r"max_steps must lie in \(0, 1e\+10\]"),
+        ({"method": "RK4"}, "method must be 'auto' or one of"),
+        ({"label": "x"}, "label must be a dict, got str"),
+        (
+            {"environment": "floor"},
+            r"environment must be an ur5core\.collision\.Environment or None, got str",
+        ),
+    ],
+)
+def test_each_bad_option_names_itself(bad: dict, message: str) -> None:
+    with pytest.raises(ur5core.InvalidParameterError, match=message):
+        SimOptions(**bad)
+
+
 @pytest.mark.parametrize("bad", [{"duration": -1.0}, {"method": "RK4"}, {"label": "x"}])
 def test_options_are_validated_on_construction(bad: dict) -> None:
     with pytest.raises(ur5core.UR5Error):
@@ -134,3 +160,12 @@ def test_a_simulation_reads_its_options(robot: ur5core.UR5) -> None:
     np.testing.assert_array_equal(sim.dq0, np.zeros(6))
     with pytest.raises(AttributeError):
         sim.duration = 3.0  # type: ignore[misc]
+
+
+def test_a_run_records_the_reference_it_followed(robot: ur5core.UR5) -> None:
+    """The run's config names the reference: the set-point given, else the controller's
+    default ``qd`` (docs/controllers.md), so that a stored run can be replayed."""
+    given = ur5core.simulate(robot, C.make("pd"), duration=0.01, reference=[0.1] * 6)
+    assert given.config["reference"] == {"kind": "joint_setpoint", "qd": [0.1] * 6}
+    default = ur5core.simulate(robot, C.make("pd"), duration=0.01)
+    assert default.config["reference"]["qd"] == C.describe("pd").defaults()["qd"]

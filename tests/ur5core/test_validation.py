@@ -32,6 +32,15 @@ def test_reinterpreted_input_is_refused_with_what_was_expected(
             assert words in str(info.value)
 
 
+def test_a_non_finite_input_counts_its_bad_entries(robot: ur5core.UR5) -> None:
+    q = np.zeros((2, 6))
+    q[0, 1], q[1, 4], q[1, 5] = np.nan, np.inf, -np.inf
+    with pytest.raises(
+        ur5core.NonFiniteError, match="q must be finite, but 3 entries are NaN or inf"
+    ):
+        robot.fk(q)
+
+
 def test_integer_and_boolean_arrays_are_numbers(robot: ur5core.UR5) -> None:
     np.testing.assert_array_equal(robot.fk(np.zeros(6, dtype=int)), robot.fk(np.zeros(6)))
     np.testing.assert_array_equal(robot.fk([True] * 6), robot.fk(np.ones(6)))
