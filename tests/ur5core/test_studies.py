@@ -217,6 +217,16 @@ def test_batches_cover_every_item_once() -> None:
             ("samples", "params.kp"),
             "uniform",
         ),
+        (
+            {"base": BASE, "samples": {"n": 5, "params.kp": {"uniform": []}}},
+            ("samples", "params.kp", "uniform"),
+            "must be a non-empty list",
+        ),
+        (
+            {"base": BASE, "samples": {"n": 5, "params.kp": {"normal": [1.0]}}},
+            ("samples", "params.kp", "normal"),
+            "needs two numbers, got 1",
+        ),
         ({"base": BASE, "grid": {"params.kp": [1.0]}, "metrics": ["x"]}, ("metrics", 0), "x"),
         ({"base": {"controller": "zz"}, "grid": {"duration": [1]}}, ("base", "controller"), "zz"),
         ({"grid": {"duration": [1]}}, ("base",), "required"),
@@ -244,3 +254,20 @@ def test_run_study_with_the_builtin_map() -> None:
     assert [r.index for r in results] == list(range(6)) and len(seen) == 6
     assert summary.metrics["max_final_error"].min == pytest.approx(1.0 / 300.0)
     assert summary.metrics["effort"].median == 200.0
+
+
+def test_a_failed_member_keeps_its_reason_in_its_json() -> None:
+    def execute(request):
+        return ("failed", {}, f"diverged at kp = {request['params']['kp']:g}")
+
+    results, _ = studies.run_study(_grid(), execute)
+    first = results[0].to_dict()
+    assert first["status"] == "failed" and first["reason"].startswith("diverged at kp = ")
+    assert set(first) == {"index", "values", "status", "reason", "success", "metrics"}
+
+
+def test_a_distribution_without_arguments_says_so() -> None:
+    spec = {"base": BASE, "samples": {"n": 5, "params.kp": {"uniform": []}}}
+    with pytest.raises(StudySpecError) as exc:
+        studies.parse_spec(spec)
+    assert exc.value.message == "must be a non-empty list"
