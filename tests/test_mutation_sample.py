@@ -142,10 +142,22 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
     # ik: 8 mutants, 3 judged (killed + timeout, survived); the unchecked one left out.
     assert rows["kinematics/IK"][:6] == ["8", "3", "2", "1", "0", "66.7%"]
     assert rows["studies"][:6] == ["2", "2", "1", "1", "1", "50.0%"]
-    assert "(not judged by unit tests)" in run.stdout and "judged by the fast tests" in run.stdout
-    assert rows["overall, unit-judged areas"][:3] == ["8", "3", "66.7%"]
+    assert "(not judged by its tests)" in run.stdout and "judged by the fast tests" in run.stdout
+    assert rows["overall, judged areas"][:3] == ["8", "3", "66.7%"]
     assert "ur5core.ik.x_f__mutmut_3: survived" in run.stdout
     assert "1 mutants of the sample not checked" in run.stdout
+    own = subprocess.run(
+        [sys.executable, str(SCRIPT), "report", "--own-tests", str(sample)],
+        input=results,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+    )
+    # After `rejudge` the studies are judged by their own tests: in the judged estimate.
+    assert "not judged" not in own.stdout and "each area's own tests" in own.stdout
+    own_rows = {line[:28].strip(): line[28:].split() for line in own.stdout.splitlines() if line}
+    assert own_rows["overall, judged areas"][:2] == ["10", "5"]  # judged: 3 of ik, 2 of studies
 
 
 def test_draw_without_mutants_is_an_error(tmp_path: Path) -> None:

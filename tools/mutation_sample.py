@@ -81,8 +81,11 @@ AREAS: dict[str, tuple[str, ...]] = {
     "other": ("ur5core",),
 }
 # Areas whose own tests are only the closed-loop files that [tool.mutmut] leaves out
-# (docs/testing.md): their score is reported, but kept out of the unit-judged estimate.
+# (docs/testing.md): their score is reported, but kept out of the judged estimate.
 NOT_JUDGED = frozenset({"studies", "reproduce"})
+# ... and after `rejudge`: test_reproduce.py's two fast tests check the metrics and the ILC
+# runs, not the report's sections, so the reproduce area is still not judged.
+NOT_JUDGED_BY_OWN_TESTS = frozenset({"reproduce"})
 # Area -> its own tests among the files [tool.mutmut] leaves out; `rejudge` runs them on the
 # area's survivors.
 OWN_TESTS: dict[str, tuple[str, ...]] = {
@@ -270,6 +273,7 @@ def _report(rows: list[AreaEstimate], survivors: list[str], own_tests: bool) -> 
     judges = (
         "the fast tests and each area's own tests (`rejudge`)" if own_tests else "the fast tests"
     )
+    not_judged = NOT_JUDGED_BY_OWN_TESTS if own_tests else NOT_JUDGED
     out = [f"judged by {judges}"]
     head = f"{'area':28} {'mutants':>8} {'sample':>7} {'killed':>7} {'survived':>9} {'no tests':>9}"
     out.append(f"{head} {'score':>7}  95 % Wilson")
@@ -277,18 +281,15 @@ def _report(rows: list[AreaEstimate], survivors: list[str], own_tests: bool) -> 
         n = r.killed + r.survived
         ratio = r.killed / n if n else math.nan
         low, high = wilson(r.killed, n)
-        mark = "  (not judged by unit tests)" if r.area in NOT_JUDGED and not own_tests else ""
+        mark = "  (not judged by its tests)" if r.area in not_judged else ""
         line = f"{r.area:28} {r.population:8d} {n:7d} {r.killed:7d} {r.survived:9d} {r.no_tests:9d}"
         out.append(f"{line} {ratio:7.1%}  {low:.1%} - {high:.1%}{mark}")
-    overall = [("overall", rows)]
-    if not own_tests:
-        unit = [r for r in rows if r.area not in NOT_JUDGED]
-        overall = [("overall, unit-judged areas", unit), ("overall, every area", rows)]
-    for label, kept in overall:
+    judged = [r for r in rows if r.area not in not_judged]
+    for label, kept in (("overall, judged areas", judged), ("overall, every area", rows)):
         p, low, high = stratified_interval(kept)
-        judged = sum(r.killed + r.survived for r in kept)
+        n_kept = sum(r.killed + r.survived for r in kept)
         mutants = sum(r.population for r in kept)
-        line = f"{label:28} {mutants:8d} {judged:7d} {'':7} {'':9} {'':9} {p:7.1%}"
+        line = f"{label:28} {mutants:8d} {n_kept:7d} {'':7} {'':9} {'':9} {p:7.1%}"
         out.append(f"{line}  {low:.1%} - {high:.1%} (weighted)")
     out.append(
         f"\nsurviving mutants of the sample ({len(survivors)}; `mutmut show NAME` prints the diff):"
