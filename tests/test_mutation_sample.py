@@ -121,12 +121,14 @@ def test_an_area_without_judged_mutants_is_left_out() -> None:
 
 def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
     names = _names("ur5core.ik", 8) + _names("ur5core.studies.spec", 2)
+    names += _names("ur5core.reproduce.document", 2)
     meta = tmp_path / "mutants" / "ur5core" / "ik.py.meta"
     meta.parent.mkdir(parents=True)
     meta.write_text(json.dumps({"exit_code_by_key": dict.fromkeys(names)}))
     sample = tmp_path / "sample.txt"
     sample.write_text("\n".join(names[:4] + names[8:]))
     statuses = ["killed", "timeout", "survived", "not checked", "no tests", "killed"]
+    statuses += ["no tests", "killed"]
     results = "".join(
         f"    {n}: {s}\n" for n, s in zip(names[:4] + names[8:], statuses, strict=True)
     )
@@ -142,6 +144,7 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
     # ik: 8 mutants, 3 judged (killed + timeout, survived); the unchecked one left out.
     assert rows["kinematics/IK"][:6] == ["8", "3", "2", "1", "0", "66.7%"]
     assert rows["studies"][:6] == ["2", "2", "1", "1", "1", "50.0%"]
+    assert rows["reproduce"][:6] == ["2", "2", "1", "1", "1", "50.0%"]
     assert "(not judged by its tests)" in run.stdout and "judged by the fast tests" in run.stdout
     assert rows["overall, judged areas"][:3] == ["8", "3", "66.7%"]
     assert "ur5core.ik.x_f__mutmut_3: survived" in run.stdout
@@ -154,10 +157,12 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
         check=True,
         cwd=tmp_path,
     )
-    # After `rejudge` the studies are judged by their own tests: in the judged estimate.
+    # After `rejudge` the studies and reproduce/ are judged by their own tests: in the judged
+    # estimate.
     assert "not judged" not in own.stdout and "each area's own tests" in own.stdout
     own_rows = {line[:28].strip(): line[28:].split() for line in own.stdout.splitlines() if line}
-    assert own_rows["overall, judged areas"][:2] == ["10", "5"]  # judged: 3 of ik, 2 of studies
+    # judged: 3 of ik, 2 of studies, 2 of reproduce
+    assert own_rows["overall, judged areas"][:2] == ["12", "7"]
 
 
 def test_draw_without_mutants_is_an_error(tmp_path: Path) -> None:

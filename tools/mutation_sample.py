@@ -83,9 +83,9 @@ AREAS: dict[str, tuple[str, ...]] = {
 # Areas whose own tests are only the closed-loop files that [tool.mutmut] leaves out
 # (docs/testing.md): their score is reported, but kept out of the judged estimate.
 NOT_JUDGED = frozenset({"studies", "reproduce"})
-# ... and after `rejudge`: test_reproduce.py's two fast tests check the metrics and the ILC
-# runs, not the report's sections, so the reproduce area is still not judged.
-NOT_JUDGED_BY_OWN_TESTS = frozenset({"reproduce"})
+# ... and after `rejudge`: every area is judged by its own tests (test_reproduce_sections.py
+# checks the report's sections).
+NOT_JUDGED_BY_OWN_TESTS: frozenset[str] = frozenset()
 # Area -> its own tests among the files [tool.mutmut] leaves out; `rejudge` runs them on the
 # area's survivors.
 OWN_TESTS: dict[str, tuple[str, ...]] = {
@@ -93,7 +93,10 @@ OWN_TESTS: dict[str, tuple[str, ...]] = {
     "analysis": ("tests/ur5core/test_analysis.py",),
     "identification": ("tests/ur5core/test_identification.py",),
     "studies": ("tests/ur5core/test_studies.py",),
-    "reproduce": ("tests/ur5core/test_reproduce.py",),
+    "reproduce": (
+        "tests/ur5core/test_reproduce.py",
+        "tests/ur5core/test_reproduce_sections.py",
+    ),
 }
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 
