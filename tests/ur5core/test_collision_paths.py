@@ -209,6 +209,47 @@ def test_two_sided_is_the_smallest_of_the_larger_line_over_the_interval(rng) -> 
     assert np.all(got >= want - resolution - 1e-12)
 
 
+def test_interval_bounds_are_the_documented_bound(robot, rng) -> None:
+    """``_interval_bounds`` against the module's bound written out and scanned over the
+    interval, pair by pair (each pair alone, so that every pair's own bound is seen): the reach
+    lines ``b - y`` (``y`` up to ``R = reach . dA``) and, where ``Theta = joints . dA`` is below
+    ``_THETA``, the local lines ``b - (w + b^+) exp(Theta) y`` (``y`` up to ``Theta``), each the
+    smallest over the interval of the larger line from either end; the local one counts where
+    positive, and the larger of the two is the pair's bound. Then the smallest over the pairs."""
+    names = robot.collision(np.zeros(6), BOX_ENV).pair_names
+    motion = clearance.pair_motion(robot.params, names)
+    m, n_pairs = 40, len(names)
+    Bi = rng.uniform(-0.02, 0.3, (m, n_pairs))
+    Bj = rng.uniform(-0.02, 0.3, (m, n_pairs))
+    dA = rng.uniform(0.0, 0.25, (m, 6)) * (rng.uniform(size=(m, 1)) < 0.9)
+    grid = np.linspace(0.0, 1.0, 4001)
+
+    def scan(bi: float, bj: float, si: float, sj: float, x: float) -> tuple[float, float]:
+        y = x * grid
+        value = np.maximum(bi - si * y, bj - sj * (x - y)).min()
+        return float(value), (si + sj) * x / (len(grid) - 1)  # and the scan's resolution
+
+    local_decides = 0
+    want = np.empty((m, n_pairs))
+    for p in range(n_pairs):
+        alone = clearance.PairMotion(*(x[p : p + 1] for x in motion))
+        got = clearance._interval_bounds(Bi[:, p : p + 1], Bj[:, p : p + 1], dA, alone)
+        for k in range(m):
+            bi, bj = Bi[k, p], Bj[k, p]
+            value, res = scan(bi, bj, 1.0, 1.0, float(dA[k] @ motion.reach[p]))
+            theta = float(dA[k] @ motion.joints[p])
+            if theta < clearance._THETA:
+                g, w = np.exp(theta), motion.local[p]
+                local, res_l = scan(bi, bj, (w + max(bi, 0.0)) * g, (w + max(bj, 0.0)) * g, theta)
+                if local > 0.0 and local > value:
+                    value, res = local, res_l
+                    local_decides += 1
+            assert value - res - 1e-12 <= got[k] <= value + 1e-12, (names[p], k, got[k], value)
+            want[k, p] = got[k]
+    assert local_decides > 0.1 * m * n_pairs  # the local bound is exercised, not only the reach
+    np.testing.assert_array_equal(clearance._interval_bounds(Bi, Bj, dA, motion), want.min(axis=1))
+
+
 def test_interval_bounds_certify_every_sample_between(robot, rng) -> None:
     """The walk's bound over an interval between two checked samples is at most the smallest
     distance of the samples between (checked here on every sample), on random paths with
