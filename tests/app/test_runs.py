@@ -16,8 +16,10 @@ from app.main import create_app
 
 from .conftest import make_settings, read_sse, wait_status
 
-# A run that takes many seconds of wall time: the ILC restarts its integration every 2.5 s.
-LONG = {"controller": "ilc_gravity", "duration": 3600.0, "output_rate": 10.0}
+# In flight for seconds at any machine speed, and stable: the largest sampled run the
+# default limits allow (120,000 control samples, about 4.5 s of work on a fast 2-core
+# machine; a 3600 s ILC run took 0.7 s there).
+LONG = {"controller": "fbl_pid", "duration": 60.0, "output_rate": 10.0, "control_rate": 2000.0}
 SHORT = {"controller": "pd_gravity", "duration": 2.0, "output_rate": 100.0}
 # odeint hands out a continuous run's samples once per 10 s span: an ILC run updating every
 # 0.25 s streams a chunk per update (eight in 2 s)
@@ -136,7 +138,7 @@ def test_cancel_a_running_run_then_delete_it(runs_client) -> None:
     body = wait_status(c, run_id, {"cancelled"})
     assert body["progress"] < 0.5
     n = len(c.get(f"/api/runs/{run_id}/data").json().get("t", []))
-    assert n < 36001
+    assert n < 601  # fewer than the whole 60 s at 10 Hz
     assert c.delete(f"/api/runs/{run_id}").status_code == 204
     assert c.get(f"/api/runs/{run_id}").status_code == 404
 

@@ -25,7 +25,10 @@ ENV = {
     "UR5_MAX_DURATION": "3600",
     "UR5_MAX_SAMPLES": "1000000",
 }
-LONG = {"controller": "ilc_gravity", "duration": 3600.0, "output_rate": 10.0}
+# In flight for seconds at any machine speed, and stable: the largest sampled run the
+# default limits allow (120,000 control samples, about 4.5 s of work on a fast 2-core
+# machine; a 3600 s ILC run took 0.7 s there).
+LONG = {"controller": "fbl_pid", "duration": 60.0, "output_rate": 10.0, "control_rate": 2000.0}
 
 
 def sse_events(url: str, headers: dict | None = None) -> list[dict]:

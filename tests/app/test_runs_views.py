@@ -124,7 +124,15 @@ def test_a_stored_stream_replays_as_it_was_appended() -> None:
 
 def test_the_live_final_and_stored_views_of_one_run_agree(tmp_path, monkeypatch) -> None:
     settings = make_settings(tmp_path, workers=1, max_duration=3600.0)
-    body = {"controller": "ilc_gravity", "duration": 300.0, "output_rate": 10.0, "label": "v"}
+    # running for seconds at any machine speed (120,000 control samples; a 300 s ILC run took
+    # 0.44 s on a fast machine), streamed as it goes, 3001 samples
+    body = {
+        "controller": "fbl_pid",
+        "duration": 60.0,
+        "output_rate": 50.0,
+        "control_rate": 2000.0,
+        "label": "v",
+    }
     with TestClient(create_app(settings)) as c:
         service = c.app.state.runs
         assert service.wait_ready(120)

@@ -23,6 +23,11 @@ from app.runs.store import RunStore
 from .conftest import make_settings, wait_status
 
 RUN = {"controller": "pd_gravity", "duration": 5.0, "output_rate": 200.0}
+# Still running when the test fills the disk, at any machine speed: 20 s at 200 Hz (4001
+# samples) under sampled control at 6 kHz, 120,000 control samples (the default limit),
+# about 4 s of work on a fast 2-core machine; a continuous 20 s pd_gravity run took 36 ms
+# there and ended before the test saw it running.
+SLOW = {"controller": "fbl_pid", "duration": 20.0, "output_rate": 200.0, "control_rate": 6000.0}
 
 
 def _mount(path: Path, size: str) -> None:
@@ -82,7 +87,7 @@ def test_a_disk_that_fills_mid_run_holds_the_result_until_it_can_be_written(tmpf
     settings = make_settings(tmpfs, min_free_mb=0)
     with TestClient(create_app(settings)) as client:
         assert client.app.state.runs.wait_ready(120)
-        run_id = client.post("/api/runs", json={**RUN, "duration": 20.0}).json()["id"]
+        run_id = client.post("/api/runs", json=SLOW).json()["id"]
         wait_status(client, run_id, {"running"}, timeout=60)
         filler = tmpfs / "filler"
         with open(filler, "wb") as f:  # take every free byte of the disk

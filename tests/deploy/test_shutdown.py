@@ -21,11 +21,15 @@ from .test_dockerfile import args_of
 
 pytestmark = pytest.mark.slow
 
+# Sampled control: ~1e6 control steps, about 26 s of work on a fast 2-core machine, and
+# stable to its end. pd_gravity sampled at 1 kHz diverges at once (Kd T exceeds twice the
+# wrist's inertia): it ended within 1.3 s, which a fast machine could reach before the test
+# stopped the service.
 LONG_RUN = {
-    "controller": "pd_gravity",
+    "controller": "fbl_pid",
     "duration": 990.0,
     "output_rate": 10.0,
-    "control_rate": 1000.0,  # sampled control: ~1e6 steps, a minute or more
+    "control_rate": 1000.0,
 }
 # The settings that admit LONG_RUN (its ~1e6 control steps exceed the default cost bound).
 LONG_RUN_ENV = {"UR5_MAX_DURATION": "3600", "UR5_MAX_CONTROL_SAMPLES": "1000000"}
