@@ -6,8 +6,6 @@ from __future__ import annotations
 import json
 import math
 import random
-import subprocess
-import sys
 from collections import Counter
 from pathlib import Path
 
@@ -15,9 +13,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tests.tool_loader import TOOLS, load_tool
+from tests.tool_loader import load_tool, run_tool
 
-SCRIPT = TOOLS / "mutation_sample.py"
 mutation_sample = load_tool("mutation_sample")
 Area = mutation_sample.AreaEstimate
 
@@ -132,14 +129,7 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
     results = "".join(
         f"    {n}: {s}\n" for n, s in zip(names[:4] + names[8:], statuses, strict=True)
     )
-    run = subprocess.run(
-        [sys.executable, str(SCRIPT), "report", str(sample)],
-        input=results,
-        capture_output=True,
-        text=True,
-        check=True,
-        cwd=tmp_path,
-    )
+    run = run_tool("mutation_sample", "report", str(sample), cwd=tmp_path, stdin=results)
     rows = {line[:28].strip(): line[28:].split() for line in run.stdout.splitlines() if line}
     # ik: 8 mutants, 3 judged (killed + timeout, survived); the unchecked one left out.
     assert rows["kinematics/IK"][:6] == ["8", "3", "2", "1", "0", "66.7%"]
@@ -149,13 +139,8 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
     assert rows["overall, judged areas"][:3] == ["8", "3", "66.7%"]
     assert "ur5core.ik.x_f__mutmut_3: survived" in run.stdout
     assert "1 mutants of the sample not checked" in run.stdout
-    own = subprocess.run(
-        [sys.executable, str(SCRIPT), "report", "--own-tests", str(sample)],
-        input=results,
-        capture_output=True,
-        text=True,
-        check=True,
-        cwd=tmp_path,
+    own = run_tool(
+        "mutation_sample", "report", "--own-tests", str(sample), cwd=tmp_path, stdin=results
     )
     # After `rejudge` the studies and reproduce/ are judged by their own tests: in the judged
     # estimate.
@@ -166,13 +151,7 @@ def test_the_report_counts_the_sample_per_area(tmp_path: Path) -> None:
 
 
 def test_draw_without_mutants_is_an_error(tmp_path: Path) -> None:
-    run = subprocess.run(
-        [sys.executable, str(SCRIPT), "draw"],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=tmp_path,
-    )
+    run = run_tool("mutation_sample", "draw", cwd=tmp_path, check=False)
     assert run.returncode == 1 and "run `generate` first" in run.stderr
 
 

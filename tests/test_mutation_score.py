@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from collections import Counter
 from pathlib import Path
 
 import pytest
 
-from tests.tool_loader import TOOLS, load_tool
+from tests.tool_loader import load_tool, run_tool
 
-SCRIPT = TOOLS / "mutation_score.py"
 mutation_score = load_tool("mutation_score")
 
 RESULTS = """\
@@ -46,13 +43,8 @@ def test_the_script_keeps_the_scope_and_lists_the_survivors(tmp_path: Path) -> N
     meta.parent.mkdir(parents=True)
     times = {"ur5core.metrics.x_rms__mutmut_1": 1.25, "ur5core.metrics.x_rms__mutmut_3": 2.5}
     meta.write_text(json.dumps({"durations_by_key": times}))
-    run = subprocess.run(
-        [sys.executable, str(SCRIPT), "ur5core/metrics.py", "ur5core/simulation/"],
-        input=RESULTS,
-        capture_output=True,
-        text=True,
-        check=True,
-        cwd=tmp_path,
+    run = run_tool(
+        "mutation_score", "ur5core/metrics.py", "ur5core/simulation/", cwd=tmp_path, stdin=RESULTS
     )
     rows = {line.split()[0]: line.split()[1:] for line in run.stdout.splitlines() if line}
     # metrics: killed 1 + timeout 1 = 2, survived 1 + no tests 1 = 2 -> 50 %.
@@ -65,12 +57,5 @@ def test_the_script_keeps_the_scope_and_lists_the_survivors(tmp_path: Path) -> N
 
 
 def test_no_mutant_in_scope_is_an_error(tmp_path: Path) -> None:
-    run = subprocess.run(
-        [sys.executable, str(SCRIPT), "ur5core/ik.py"],
-        input=RESULTS,
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=tmp_path,
-    )
+    run = run_tool("mutation_score", "ur5core/ik.py", cwd=tmp_path, stdin=RESULTS, check=False)
     assert run.returncode == 1 and "no mutants in scope" in run.stderr
