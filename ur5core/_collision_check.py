@@ -294,41 +294,62 @@ class Checker:
         o = np.lexsort((v_, r_))
         cols, vals = c_[o].tolist(), v_[o].tolist()
         ends = np.searchsorted(r_[o], np.arange(1, len(need) + 1)).tolist()
-        gm, gd = self.geometry, self.geometry_data
-        place, distance, exact_k = (
-            self.pin.updateGeometryPlacements,
-            self.pin.computeDistance,
-            self.exact_k,
-        )
+        place, model, data = self.pin.updateGeometryPlacements, self.model, self.data
+        gm, gd, P = self.geometry, self.geometry_data, len(self.pair_names)
         hits: list[int] = []
         hit_d: list[float] = []
         found: list[tuple[int, int, float, Any]] = []
-        model, data, slack, P = self.model, self.data, _SLACK, len(self.pair_names)
-        with self.lock:  # the same loop as in _few
+        with self.lock:
             start = 0
             for n, end, floor in zip(need.tolist(), ends, best, strict=True):
                 place(model, data, gm, gd, Q[n])
-                b, k, result = floor, -1, None
-                stop = (b if b > margin else margin) + slack
-                for i in range(start, end):
-                    if vals[i] >= stop:
-                        break
-                    m = cols[i]
-                    r = distance(gm, gd, exact_k[m])
-                    d = r.min_distance
-                    hits.append(n * P + m)
-                    hit_d.append(d)
-                    if d < b:
-                        b, k, result = d, m, r
-                        stop = (b if b > margin else margin) + slack
+                b, k, result = self._nearest(
+                    cols[start:end], vals[start:end], floor, margin, n * P, hits, hit_d
+                )
                 if result is not None:
                     found.append((n, k, b, (result.getNearestPoint1(), result.getNearestPoint2())))
                 start = end
         return hits, hit_d, found
 
+    def _nearest(  # noqa: PLR0917 - the hot loop's state, passed without a container
+        self,
+        pairs: list[int],
+        bounds: list[float],
+        best: float,
+        margin: float,
+        base: int,
+        hits: list[int],
+        hit_d: list[float],
+    ) -> tuple[float, int, Any]:
+        """The exact pass of one placed configuration: the candidate ``pairs`` in increasing
+        order of their ``bounds``, each computed on the hulls by coal until the next bound is at
+        least ``max(best, margin)`` (plus the slack), ``best`` the closest so far (the floor's).
+        Appends each computed pair's flat index ``base + m`` to ``hits`` and its distance to
+        ``hit_d``; returns ``(best, its pair, its coal result)``, ``(best, -1, None)`` when no
+        computed pair is closer. Caller holds the lock."""
+        distance, gm, gd, exact_k = (
+            self.pin.computeDistance,
+            self.geometry,
+            self.geometry_data,
+            self.exact_k,
+        )
+        k, result = -1, None
+        stop = (best if best > margin else margin) + _SLACK
+        for m, bound in zip(pairs, bounds, strict=True):
+            if bound >= stop:
+                break
+            r = distance(gm, gd, exact_k[m])
+            d = r.min_distance
+            hits.append(base + m)
+            hit_d.append(d)
+            if d < best:
+                best, k, result = d, m, r
+                stop = (best if best > margin else margin) + _SLACK
+        return best, k, result
+
     def _few(self, Q: F64, margin: float) -> tuple[F64, list[int], Any, Any, F64]:
-        """:meth:`run` one configuration at a time: bounds and floor by ``computeDistances``
-        (the loop of :meth:`_exact` after it; not shared: a call per configuration costs).
+        """:meth:`run` one configuration at a time: bounds and floor by ``computeDistances``,
+        then the exact pass of :meth:`_exact` (:meth:`_nearest`).
 
         Python floats and lists per configuration (a numpy call on a row of 34 costs more
         than a loop over it), and as few numpy calls as can be once per call (they are most
@@ -344,8 +365,8 @@ class Checker:
         dmin: list[float] = []
         points: list[Any] = []  # 2 N witness points (3,)
         model, data, gm, gd = self.model, self.data, self.geometry, self.geometry_data
-        distances, distance = self.pin.computeDistances, self.pin.computeDistance
-        results, bound_idx, exact_k, slack = self.results, self.bound_idx, self.exact_k, _SLACK
+        distances = self.pin.computeDistances
+        results, bound_idx, slack = self.results, self.bound_idx, _SLACK
         lift, lift_z, nowhere, read = self.lift, self.lift_z, self.nowhere, self.read
         with self.lock:
             for n in range(N):
@@ -362,18 +383,20 @@ class Checker:
                         row[c] = max(row[c], h)
                 stop = (best if best > margin else margin) + slack
                 candidates = [m for m in bound_idx if row[m] < stop]
-                if len(candidates) > 1:
-                    candidates.sort(key=row.__getitem__)
-                for m in candidates:
-                    if row[m] >= stop:
-                        break
-                    r = distance(gm, gd, exact_k[m])
-                    d = r.min_distance
-                    computed.append(n * P + m)
-                    computed_d.append(d)
-                    if d < best:
-                        best, k, result = d, m, r
-                        stop = (best if best > margin else margin) + slack
+                if candidates:
+                    if len(candidates) > 1:
+                        candidates.sort(key=row.__getitem__)
+                    b, m, r = self._nearest(
+                        candidates,
+                        [row[m] for m in candidates],
+                        best,
+                        margin,
+                        n * P,
+                        computed,
+                        computed_d,
+                    )
+                    if r is not None:
+                        best, k, result = b, m, r
                 values += row
                 closest.append(k)
                 dmin.append(best)
