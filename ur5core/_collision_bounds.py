@@ -21,21 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import dh_transforms
-from .params import UR5Params
-
 F64 = NDArray[np.float64]
-
-
-def link_frames(params: UR5Params, Q: F64) -> F64:
-    """Poses ``T_base_i`` of DH frames 0..6 of trusted ``Q`` (N, 6): (N, 7, 4, 4)."""
-    A = dh_transforms(params, Q)
-    out = np.empty((len(Q), 7, 4, 4))
-    out[:, 0] = np.eye(4)
-    out[:, 1] = A[:, 0]
-    for i in range(1, 6):
-        np.matmul(out[:, i], A[:, i], out=out[:, i + 1])
-    return out
 
 
 def segment_distances(p1: F64, q1: F64, p2: F64, q2: F64) -> F64:
@@ -90,7 +76,7 @@ def floor_distances(frames: F64, vertices: F64, floor_z: float) -> F64:
     """Exact hull / floor distances (N, 6) of links 1..6 [m].
 
     Args:
-        frames: (N, 7, 4, 4) link poses (:func:`link_frames`).
+        frames: (N, 7, 4, 4) link poses (:func:`ur5core.kinematics.frames_unchecked`).
         vertices: (6, 3, M) hull vertices of links 1..6 in their frames, padded to M columns
             by repeating a vertex (which changes no minimum): :func:`padded`.
         floor_z: the plane's height [m].

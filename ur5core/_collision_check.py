@@ -52,10 +52,10 @@ from numpy.typing import NDArray
 from ._collision_bounds import (
     capsule_box_bounds,
     floor_distances,
-    link_frames,
     lowest_vertices,
     segment_distances,
 )
+from .kinematics import frames_unchecked
 from .params import UR5Params
 
 F64 = NDArray[np.float64]
@@ -208,7 +208,7 @@ class Checker:
         (not yet lowered by the slack) and the exact distance of a floor pair; and the link
         frames (N, 7, 4, 4)."""
         N, L, nf = len(Q), self.n_self, self.n_floor
-        F = link_frames(self.params, Q)
+        F = frames_unchecked(self.params, Q)
         W = F @ self.ends  # (N, 7, 4, 2): the capsules' end points, homogeneous columns
         a, b = W[:, :, :3, 0], W[:, :, :3, 1]
         values = np.empty((N, len(self.pair_names)))
@@ -239,7 +239,9 @@ class Checker:
         Up to ``FEW`` configurations take the bounds from one ``pin.computeDistances`` each
         (C++, but a Python read per pair), more from numpy over the whole batch (a fixed cost
         of some 60 numpy operations, whatever N): the same bounds but for the capsule/box
-        ones, which are closed form in numpy and by GJK in coal.
+        ones, which are closed form in numpy and by GJK in coal, and the base's pairs without a
+        floor, which only numpy also bounds by the base's half-space (the lowest vertex is
+        computed there either way): tighter, and as certain. The exact values are the same.
         """
         if len(Q) <= FEW:
             return self._few(Q, margin)

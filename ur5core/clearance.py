@@ -71,7 +71,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._collision_bounds import floor_distances, link_frames
+from ._collision_bounds import floor_distances
 from ._validation import as_joints
 from .collision import (
     FLOOR,
@@ -83,7 +83,7 @@ from .collision import (
     link_hulls,
 )
 from .errors import InvalidParameterError, ShapeError
-from .kinematics import dh_transforms
+from .kinematics import dh_transforms, frames_unchecked
 from .params import UR5Params
 
 __all__ = ["PairMotion", "PathClearance", "lever_arms", "pair_motion", "path_clearance"]
@@ -324,7 +324,7 @@ class _Walk:
         (the lowest vertex of each hull)."""
         floor_z = (self.environment or Environment()).floor_z
         assert floor_z is not None
-        frames = link_frames(self.params, self.Q[idx])
+        frames = frames_unchecked(self.params, self.Q[idx])
         self._floor(idx, floor_distances(frames, floor_hull_vertices(), 0.0) - floor_z)
 
     def _floor(self, idx: NDArray[np.intp], values: F64) -> None:

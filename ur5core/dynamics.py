@@ -204,9 +204,11 @@ class RigidBodyModel:
         self.params = params
         self.model: pin.Model = build_model(params)
         self.data: pin.Data = self.model.createData()
-        # :meth:`gravity_unchecked` as Pinocchio's call bound to this workspace (no Python
-        # frame of its own: the controllers' right-hand sides call it once per evaluation)
-        self.gravity1: Callable[[F64], F64] = functools.partial(_gravity, self.model, self.data)
+        #: (6,) g(q), ``q`` trusted: Pinocchio's call bound to this workspace (no Python frame
+        #: of its own: the controllers' right-hand sides call it once per evaluation)
+        self.gravity_unchecked: Callable[[F64], F64] = functools.partial(
+            _gravity, self.model, self.data
+        )
         self._viscous = np.array(params.friction_viscous, dtype=np.float64)
         self._coulomb = np.array(params.friction_coulomb, dtype=np.float64)
         self._has_friction = bool(np.any(self._viscous) or np.any(self._coulomb))
@@ -264,10 +266,6 @@ class RigidBodyModel:
         if self._has_friction:
             tau = tau - self.friction_unchecked(dq)
         return _aba(self.model, self.data, q, dq, tau)
-
-    def gravity_unchecked(self, q: F64) -> F64:
-        """(6,) g(q); ``q`` trusted."""
-        return _gravity(self.model, self.data, q)
 
     def nle_unchecked(self, q: F64, dq: F64) -> F64:
         """(6,) C(q, dq) dq + g(q) + friction; inputs trusted."""

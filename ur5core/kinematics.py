@@ -21,6 +21,7 @@ __all__ = [
     "flange_positions_unchecked",
     "frame_axes_unchecked",
     "frames",
+    "frames_unchecked",
     "has_ur_layout",
     "jacobian",
     "jacobian_of_frames",
@@ -58,12 +59,18 @@ def frames(params: UR5Params, q: ArrayLike) -> NDArray[np.float64]:
     Args:
         q: (..., 6) joint angles [rad].
     """
-    q = as_joints(q)
+    return frames_unchecked(params, as_joints(q))
+
+
+def frames_unchecked(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`frames` of a trusted float64 ``q`` (..., 6), the products in place (the collision
+    checks' link poses)."""
     A = dh_transforms(params, q)
     out = np.empty(q.shape[:-1] + (7, 4, 4))
     out[..., 0, :, :] = np.eye(4)
-    for i in range(6):
-        out[..., i + 1, :, :] = out[..., i, :, :] @ A[..., i, :, :]
+    out[..., 1, :, :] = A[..., 0, :, :]  # the identity times A_1
+    for i in range(1, 6):
+        np.matmul(out[..., i, :, :], A[..., i, :, :], out=out[..., i + 1, :, :])
     return out
 
 

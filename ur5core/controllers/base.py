@@ -294,7 +294,7 @@ class Controller(ABC):
 
     def _gravity(self, q: F64) -> F64:
         if q.ndim == 1:
-            return self.dyn.gravity1(q)
+            return self.dyn.gravity_unchecked(q)
         return self._batch().rnea(q)
 
     def _batch(self) -> BatchRNEA:

@@ -196,7 +196,7 @@ class PDGravity(Regulation):
         super().reset(q0, dq0, reference)
         # ``_compensation`` of one configuration; g_hat itself when not overridden
         plain = type(self)._compensation is PDGravity._compensation
-        self._compensation1 = self.dyn.gravity1 if plain else self._compensation
+        self._compensation1 = self.dyn.gravity_unchecked if plain else self._compensation
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
         kp_eye, kd_eye, tz = self._pd_jacobian(self.params.kp)
