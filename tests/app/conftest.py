@@ -13,6 +13,18 @@ from fastapi.testclient import TestClient
 from app.config import Settings
 from app.main import create_app
 
+# In flight for seconds at any machine speed, stable to its end and streamed as it goes: the
+# largest sampled run the default limits allow (60 s at 2 kHz, 120,000 control samples with the
+# solver restarted at each; about 4.5 s of work on a fast 2-core machine). Continuous and ILC
+# runs are not: on that machine a 3600 s ILC run took 0.7 s and a 20 s pd_gravity run 36 ms,
+# and a short-period ILC or a sampled pd_gravity diverges within moments.
+IN_FLIGHT = {"controller": "fbl_pid", "duration": 60.0, "control_rate": 2000.0}
+
+
+def in_flight(output_rate: float, **overrides) -> dict:
+    """:data:`IN_FLIGHT` at ``output_rate`` [Hz], with other fields overridden."""
+    return {**IN_FLIGHT, "output_rate": output_rate, **overrides}
+
 
 def make_settings(tmp_path, **overrides) -> Settings:
     values = {"scene_enabled": False, "data_dir": tmp_path, "workers": 1, "queue_size": 4}

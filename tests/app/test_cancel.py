@@ -10,14 +10,9 @@ from fastapi.testclient import TestClient
 
 from app.main import create_app
 
-from .conftest import make_settings, wait_status
+from .conftest import in_flight, make_settings, wait_status
 
-# In flight when the test acts on it, at any machine speed, and never diverging: the largest
-# sampled run the default limits allow (60 s at 2 kHz, 120,000 control samples, about 4.5 s
-# of work on a fast 2-core machine), which streams its samples as it goes (the solver restarts
-# at every control sample). A short-period ILC run (it diverges at 1.4 s simulated, in 0.07 s
-# of work) could end diverged before the cancel arrived.
-LONG = {"controller": "fbl_pid", "duration": 60.0, "output_rate": 200.0, "control_rate": 2000.0}
+LONG = in_flight(200.0)  # conftest: in flight for seconds, stable
 LONG_SAMPLES = 60 * 200 + 1
 SHORT = {"controller": "pd_gravity", "duration": 0.2, "output_rate": 100.0}
 

@@ -13,7 +13,7 @@ from app.main import create_app
 from app.runs.spec import normalize
 from app.schemas import RunRequest
 
-from .conftest import make_settings, wait_status
+from .conftest import in_flight, make_settings, wait_status
 
 
 @pytest.fixture(scope="module")
@@ -74,17 +74,9 @@ def test_the_output_budget_names_its_setting(client, tmp_path):
 
 
 def test_a_run_longer_than_run_timeout_ends_timed_out_with_its_partial_data(client):
-    # Sampled control restarts the solver at every sample: the 120,000 of the default
-    # UR5_MAX_CONTROL_SAMPLES take several times the 1 s limit (about 4.5 s on a fast 2-core
-    # machine); a continuous 60 s pd_gravity run can finish within it. The run is stable to
-    # its end (60,000 samples against a plant with armature 0.5 diverged at 10 s simulated,
-    # within the limit on a fast machine).
-    body = {
-        "controller": "fbl_pid",
-        "duration": 60.0,
-        "output_rate": 100.0,
-        "control_rate": 2000.0,
-    }
+    # conftest's IN_FLIGHT: several times the 1 s limit (a continuous 60 s pd_gravity run can
+    # finish within it), and stable to its end
+    body = in_flight(100.0)
     t0 = time.monotonic()
     run_id = client.post("/api/runs", json=body).json()["id"]
     view = wait_status(client, run_id, timeout=60)
@@ -101,19 +93,12 @@ def test_a_run_longer_than_run_timeout_ends_timed_out_with_its_partial_data(clie
 
 def test_retry_after_is_estimated_from_the_running_runs_progress(tmp_path):
     """With the only worker busy and no queue, Retry-After is when the run is expected to
-    end; compared with when it really ends. The run is the largest sampled run the default
-    limits allow (fbl_pid, 60 s at 2 kHz: 120,000 control samples of equal cost, about 4.5 s
-    of work on a fast 2-core machine; 10,000 took 0.3 s there, and the estimate rounded to
-    1 s) so that it is still running when the second request arrives; a continuous 20 s
-    pd_gravity run took 0.1 s and sometimes ended first. The estimate is linear in the
-    progress."""
+    end; compared with when it really ends. The run is conftest's IN_FLIGHT (120,000 control
+    samples of equal cost, seconds of work at any machine speed; 10,000 took 0.3 s on a fast
+    machine, and the estimate rounded to 1 s), still running when the second request
+    arrives. The estimate is linear in the progress."""
     settings = make_settings(tmp_path, queue_size=0, run_timeout=600)
-    body = {
-        "controller": "fbl_pid",
-        "duration": 60.0,
-        "control_rate": 2000.0,
-        "output_rate": 100.0,
-    }
+    body = in_flight(100.0)
     with TestClient(create_app(settings)) as client:
         assert client.app.state.runs.wait_ready(120)
         run_id = client.post("/api/runs", json=body).json()["id"]

@@ -14,12 +14,9 @@ from fastapi.testclient import TestClient
 from app.errors import FieldError, QueueFullError
 from app.main import create_app
 
-from .conftest import make_settings, read_sse, wait_status
+from .conftest import in_flight, make_settings, read_sse, wait_status
 
-# In flight for seconds at any machine speed, and stable: the largest sampled run the
-# default limits allow (120,000 control samples, about 4.5 s of work on a fast 2-core
-# machine; a 3600 s ILC run took 0.7 s there).
-LONG = {"controller": "fbl_pid", "duration": 60.0, "output_rate": 10.0, "control_rate": 2000.0}
+LONG = in_flight(10.0)  # conftest: in flight for seconds, stable
 SHORT = {"controller": "pd_gravity", "duration": 2.0, "output_rate": 100.0}
 # odeint hands out a continuous run's samples once per 10 s span: an ILC run updating every
 # 0.25 s streams a chunk per update (eight in 2 s)

@@ -17,7 +17,7 @@ import pytest
 
 from tests.serving import serve
 
-from .conftest import wait_status
+from .conftest import in_flight, wait_status
 
 ENV = {
     "UR5_SCENE_ENABLED": "false",
@@ -25,10 +25,7 @@ ENV = {
     "UR5_MAX_DURATION": "3600",
     "UR5_MAX_SAMPLES": "1000000",
 }
-# In flight for seconds at any machine speed, and stable: the largest sampled run the
-# default limits allow (120,000 control samples, about 4.5 s of work on a fast 2-core
-# machine; a 3600 s ILC run took 0.7 s there).
-LONG = {"controller": "fbl_pid", "duration": 60.0, "output_rate": 10.0, "control_rate": 2000.0}
+LONG = in_flight(10.0)  # conftest: in flight for seconds, stable
 
 
 def sse_events(url: str, headers: dict | None = None) -> list[dict]:

@@ -36,7 +36,7 @@ from app.runs.worker import (
 )
 from app.schemas import RunView
 
-from .conftest import make_settings, wait_status
+from .conftest import in_flight, make_settings, wait_status
 
 # -- the lifecycle ---------------------------------------------------------------------------
 
@@ -124,15 +124,7 @@ def test_a_stored_stream_replays_as_it_was_appended() -> None:
 
 def test_the_live_final_and_stored_views_of_one_run_agree(tmp_path, monkeypatch) -> None:
     settings = make_settings(tmp_path, workers=1, max_duration=3600.0)
-    # running for seconds at any machine speed (120,000 control samples; a 300 s ILC run took
-    # 0.44 s on a fast machine), streamed as it goes, 3001 samples
-    body = {
-        "controller": "fbl_pid",
-        "duration": 60.0,
-        "output_rate": 50.0,
-        "control_rate": 2000.0,
-        "label": "v",
-    }
+    body = in_flight(50.0, label="v")  # conftest: in flight for seconds; 3001 samples
     with TestClient(create_app(settings)) as c:
         service = c.app.state.runs
         assert service.wait_ready(120)

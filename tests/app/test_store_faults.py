@@ -20,14 +20,12 @@ from app.cli import main as cli
 from app.main import create_app
 from app.runs.store import RunStore
 
-from .conftest import make_settings, wait_status
+from .conftest import in_flight, make_settings, wait_status
 
 RUN = {"controller": "pd_gravity", "duration": 5.0, "output_rate": 200.0}
-# Still running when the test fills the disk, at any machine speed: 20 s at 200 Hz (4001
-# samples) under sampled control at 6 kHz, 120,000 control samples (the default limit),
-# about 4 s of work on a fast 2-core machine; a continuous 20 s pd_gravity run took 36 ms
-# there and ended before the test saw it running.
-SLOW = {"controller": "fbl_pid", "duration": 20.0, "output_rate": 200.0, "control_rate": 6000.0}
+# Still running when the test fills the disk: conftest's IN_FLIGHT over 20 s at 6 kHz (the
+# same 120,000 control samples), 4001 samples at 200 Hz
+SLOW = in_flight(200.0, duration=20.0, control_rate=6000.0)
 
 
 def _mount(path: Path, size: str) -> None:
