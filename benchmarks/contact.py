@@ -25,27 +25,19 @@ import numpy as np
 from ur5core import scenarios
 from ur5core.clearance import path_clearance
 from ur5core.collision import collision
-from ur5core.simulation import contact, simulator
+from ur5core.simulation import contact
 
 REPEATS = 5  # best of: the machine may be shared
 TOL = 1e-3  # path_clearance's default, the contact check's
 
 
 def captured() -> dict[str, tuple[Any, dict[str, np.ndarray], Any]]:
-    """Each scenario's (plant, output arrays, environment) as its run hands them over."""
+    """Each scenario's (plant, output arrays, environment), the ones its run checked."""
     out: dict[str, tuple[Any, dict[str, np.ndarray], Any]] = {}
-    real, sid = simulator.contact_check, [""]
-
-    def spy(plant: Any, arrays: dict[str, np.ndarray], environment: Any) -> Any:
-        out[sid[0]] = (plant, {k: arrays[k].copy() for k in ("t", "q", "qd")}, environment)
-        return real(plant, arrays, environment)
-
-    simulator.contact_check = spy
-    try:
-        for sid[0] in scenarios.names():
-            scenarios.run(sid[0])
-    finally:
-        simulator.contact_check = real
+    for sid in scenarios.names():
+        sim = scenarios.build(sid)
+        run = sim.result()
+        out[sid] = (sim.plant, {"t": run.t, "q": run.q, "qd": run.qd}, sim.options.environment)
     return out
 
 
@@ -73,7 +65,9 @@ def main() -> int:
         ok = got_t == want_t and clearance is not None
         ok = ok and d.min() - 1e-10 <= clearance <= d.min() + TOL  # type: ignore[operator]
         bad += not ok
-        walked = path_clearance(plant, arrays["q"], env, max_checks=contact.MAX_CHECKS)
+        walked = path_clearance(
+            plant, arrays["q"], env, t=arrays["t"], max_checks=contact.MAX_CHECKS
+        )
         n_checked, n_floor = walked.checked, walked.floor_checked
         ratios.append(dense / walk)
         print(

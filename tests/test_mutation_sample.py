@@ -187,3 +187,16 @@ def test_rejudge_refuses_when_the_clean_run_fails(
     monkeypatch.setattr(mutation_sample, "OWN_TESTS", {"studies": ("test_gone.py",)})
     with pytest.raises(FileNotFoundError, match="test_gone.py"):
         mutation_sample.rejudge({name: "survived"}, [name], tmp_path)
+
+
+def test_own_tests_are_the_files_the_fast_judges_leave_out() -> None:
+    """`rejudge` runs OWN_TESTS on the survivors of their areas: they must be exactly the files
+    that [tool.mutmut] leaves out of the fast judges (pyproject.toml), or an area's mutants
+    would stay "survived" unjudged, or be judged twice."""
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    args = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["mutmut"]
+    ignored = {a.split("=", 1)[1] for a in args["pytest_add_cli_args"] if a.startswith("--ignore=")}
+    own = {f for files in mutation_sample.OWN_TESTS.values() for f in files}
+    assert own == ignored

@@ -225,7 +225,9 @@ def population_by_area(names: list[str]) -> dict[str, int]:
 
 def generate(children: int) -> None:
     """Generate mutmut's mutants of the configured sources, without running any: the first
-    step of ``mutmut run`` (mutmut 3 has no command for it). Files already mutated are kept."""
+    step of ``mutmut run`` (mutmut 3 has no command for it), as ``mutmut.__main__._run`` of
+    mutmut 3.10 begins (its private modules: the ``mutation`` extra pins 3.10). Files already
+    mutated are kept."""
     from mutmut.__main__ import create_mutants, store_lines_covered_by_tests
     from mutmut.configuration import config, get_mutants_dir
     from mutmut.mutation.trampoline import set_mutant_under_test
