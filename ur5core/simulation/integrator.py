@@ -28,7 +28,7 @@ from .options import SimOptions
 from .run import RunChunk, RunEvent, RunStatus, derived_signals, join_samples
 from .schedule import Schedule, Segment
 from .solvers import dense_states, make_solver
-from .span import integrate_span
+from .span import divergence_reason, integrate_span
 
 __all__ = ["Integrator"]
 
@@ -297,14 +297,11 @@ class Integrator:
             self._diverge(f"the solver failed at t = {solver.t:.6g} s: {message}")
             return False
         y = solver.y
-        if not math.isfinite(float(y.sum())) and not np.isfinite(y).all():
-            self._diverge(f"the state became non-finite at t = {solver.t:.6g} s")
-            return False
-        speed = float(np.abs(y[6:12]).max())
-        if speed > self._options.max_speed:
+        finite = math.isfinite(float(y.sum())) or bool(np.isfinite(y).all())
+        speed = float(np.abs(y[6:12]).max()) if finite else math.nan
+        if not finite or speed > self._options.max_speed:
             self._diverge(
-                f"|dq| reached {speed:.3g} rad/s (> {self._options.max_speed:g}) at "
-                f"t = {solver.t:.6g} s"
+                f"{divergence_reason(speed, self._options.max_speed)} at t = {solver.t:.6g} s"
             )
             return False
         self.t_reached = solver.t

@@ -221,10 +221,10 @@ def _first_bad_row(states: F64, max_speed: float) -> tuple[int | None, str]:
     if not bad.any():
         return None, ""
     k = int(np.argmax(bad))
-    return k, _divergence(speed[k] if finite[k] else math.nan, max_speed)
+    return k, divergence_reason(speed[k] if finite[k] else math.nan, max_speed)
 
 
-def _divergence(speed: float, max_speed: float) -> str:
+def divergence_reason(speed: float, max_speed: float) -> str:
     """Why a run diverged: ``speed`` [rad/s] beyond ``max_speed``, or NaN: non-finite."""
     if math.isfinite(speed):
         return f"|dq| reached {speed:.3g} rad/s (> {max_speed:g})"
@@ -242,7 +242,7 @@ def _rerun_to(
 ) -> SpanResult:
     """The span's rows before the right-hand side stopped at ``stop.t`` (``again(keep)``
     integrates up to the rows ``keep`` without the speed check), and the divergence."""
-    reason = f"{_divergence(stop.speed, max_speed)} at t = {stop.t:.6g} s"
+    reason = f"{divergence_reason(stop.speed, max_speed)} at t = {stop.t:.6g} s"
     keep = out_t[out_t < stop.t - _EPS]
     if keep.size == 0:
         return SpanResult(keep, np.zeros((0, size)), None, 0, t0, reason)
