@@ -144,6 +144,45 @@ def mesh_distances(q, pairs) -> NDArray[np.float64]:
     return out
 
 
+def hull_pair_distances(params, q, pair_names, floor_z: float = 0.0) -> NDArray[np.float64]:
+    """Signed distances [m] of the named pairs at one configuration ``q`` (6,), straight from
+    coal (not through Pinocchio's geometry model): each shipped hull rebuilt by coal's own
+    qhull and placed by ``ur5core.kinematics.frames``, GJK/EPA to 1e-10; a floor pair is the
+    lowest placed hull vertex above ``floor_z``."""
+    import coal
+
+    from ur5core.collision import FLOOR, link_hulls
+
+    F = ur5core.kinematics.frames(params, np.asarray(q, dtype=np.float64))
+    hulls = [np.asarray(H, dtype=np.float64) for H in link_hulls()]
+    shapes = []
+    for H in hulls:
+        points = coal.StdVec_Vec3s()
+        for p in H:
+            points.append(p)
+        shapes.append(coal.Convex.convexHull(points, False, None))
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = request.epa_tolerance = 1e-10
+    out = np.empty(len(pair_names))
+    for n, (a, b) in enumerate(pair_names):
+        i = LINK_NAMES.index(a)
+        if b == FLOOR:
+            out[n] = transform(F[i], hulls[i])[:, 2].min() - floor_z
+            continue
+        j = LINK_NAMES.index(b)
+        result = coal.DistanceResult()
+        coal.distance(
+            shapes[i],
+            coal.Transform3s(F[i][:3, :3], F[i][:3, 3]),
+            shapes[j],
+            coal.Transform3s(F[j][:3, :3], F[j][:3, 3]),
+            request,
+            result,
+        )
+        out[n] = result.min_distance
+    return out
+
+
 def hull_vertices() -> dict[str, NDArray[np.float64]]:
     from scipy.spatial import ConvexHull
 

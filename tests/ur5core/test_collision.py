@@ -19,6 +19,7 @@ from ur5core import collision as col
 from ur5core.collision import FLOOR, LINK_NAMES, Box, Environment
 
 from .collision_reference import (
+    hull_pair_distances,
     mesh_distances,
     mesh_vertices,
     mesh_vertices_in_dh,
@@ -269,7 +270,11 @@ def test_a_result_is_the_dataclass_its_constructor_builds(params, rng) -> None:
         assert set(fields) <= set(vars(result))
         built = col.Collision(**fields)
         assert built == result and repr(built) == repr(result)
-        np.testing.assert_allclose(built.distances, result.distances, rtol=0, atol=1e-9)
+        # the built result completes its distances itself: every pair, against coal directly
+        for k, qk in enumerate(np.reshape(q, (-1, 6))):
+            want = hull_pair_distances(params, qk, built.pair_names)
+            got = np.reshape(built.distances, (-1, len(built.pair_names)))[k]
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
 
 
 def test_robot_method_is_the_module_function(params) -> None:
