@@ -30,6 +30,7 @@ from ur5core.controllers.targets import (
     check_trajectory,
     joint_vector,
 )
+from ur5core.dynamics import FRICTION_EPS
 from ur5core.errors import (
     InvalidParameterError,
     NonFiniteError,
@@ -651,8 +652,15 @@ def test_fbl_pid_integral_state() -> None:
 
 def test_friction_of_the_model_enters_the_batched_laws() -> None:
     """The controller model's friction is part of n_hat on the hot path and on the grid."""
-    rough = UR5Params(friction_viscous=np.full(6, 2.0), friction_coulomb=np.full(6, 1.5))
-    robot = ur5core.UR5(rough)
+    viscous, coulomb = 2.0, 1.5  # [N m s/rad], [N m]
+    rough = UR5Params(friction_viscous=np.full(6, viscous), friction_coulomb=np.full(6, coulomb))
+    rigid = ur5core.UR5(UR5Params())  # no friction: it is written out below
+
+    def robot_id(q, dq, a):  # the documented law: rigid body + fv dq + fc tanh(dq / eps)
+        return (
+            rigid.inverse_dynamics(q, dq, a) + viscous * dq + coulomb * np.tanh(dq / FRICTION_EPS)
+        )
+
     for cid in ("fbl_pd", "ffw_pd"):
         c = C.make(cid, model=rough)
         c.reset(np.zeros(6), np.zeros(6))
@@ -664,9 +672,9 @@ def test_friction_of_the_model_enters_the_batched_laws() -> None:
             qd, dqd, ddqd = _quintic(np.zeros(6), QD, 5.0, float(t[k]))
             if cid == "fbl_pd":
                 a = ddqd + 300.0 * (qd - Q[k]) + 20.0 * (dqd - dQ[k])
-                want = robot.inverse_dynamics(Q[k], dQ[k], a)
+                want = robot_id(Q[k], dQ[k], a)
             else:
-                want = robot.inverse_dynamics(qd, dqd, ddqd) + 300.0 * (qd - Q[k]) + 20.0 * (
+                want = robot_id(qd, dqd, ddqd) + 300.0 * (qd - Q[k]) + 20.0 * (
                     dqd - dQ[k])  # fmt: skip
             np.testing.assert_allclose(U[k], want, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(c.torque(float(t[k]), Q[k], dQ[k], np.zeros(0)), want,
