@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import brentq
+from scipy.spatial.transform import Rotation
 
 import ur5core
 
@@ -58,3 +59,30 @@ def elementary_frames(p: ur5core.UR5Params, q: np.ndarray) -> np.ndarray:
         link = rot(2, q[i] + p.theta_offset[i]) @ trans(2, p.d[i])
         out.append(out[-1] @ link @ trans(0, p.a[i]) @ rot(0, p.alpha[i]))
     return np.array(out)
+
+
+def io_fbl_reference(
+    robot: ur5core.UR5,
+    q: np.ndarray,
+    dq: np.ndarray,
+    p_d: np.ndarray,
+    R_d: np.ndarray,
+    kp: float,
+    kd: float,
+    mu_max: float,
+    eps: float,
+) -> np.ndarray:
+    """Section 4.3.3 written out: damped least squares ``J^T (J J^T + mu^2 I)^-1`` (the same
+    matrix as ``V diag(s / (s^2 + mu^2)) U^T``), ``dJ dq`` by central differences of the
+    geometric Jacobian along ``dq``, the orientation error as a rotation vector: the torque
+    (6,) of ``io_fbl`` at ``q``, ``dq`` for the pose target ``p_d``, ``R_d``."""
+    J = robot.jacobian(q)
+    h = 1e-6
+    drift = (robot.jacobian(q + h * dq) - robot.jacobian(q - h * dq)) / (2 * h) @ dq
+    T = robot.fk(q)
+    e = np.concatenate([p_d - T[:3, 3], Rotation.from_matrix(R_d @ T[:3, :3].T).as_rotvec()])
+    a = kp * e - kd * (J @ dq) - drift
+    s_min = np.linalg.svd(J, compute_uv=False)[-1]
+    mu2 = (1.0 - (s_min / eps) ** 2) * mu_max**2 if s_min < eps else 0.0
+    ddq = J.T @ np.linalg.solve(J @ J.T + mu2 * np.eye(6), a)
+    return robot.inverse_dynamics(q, dq, ddq)

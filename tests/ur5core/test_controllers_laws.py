@@ -40,6 +40,8 @@ from ur5core.errors import (
 from ur5core.params import UR5Params
 from ur5core.trajectory import JointInterpolation
 
+from .helpers import io_fbl_reference
+
 QD = np.array([math.pi / 4, math.pi / 2, math.pi / 8, math.pi / 3, math.pi / 4, math.pi / 5])
 Z0 = np.zeros(0)
 
@@ -794,13 +796,6 @@ def test_cartesian_jacobian_is_exact_on_target_at_rest(cid: str) -> None:
         np.testing.assert_allclose(c.jacobian(0.0, q, dq, Z0)[1], fv, rtol=1e-6, atol=1e-7)
 
 
-def _damped_inverse(J: np.ndarray, eps: float, mu_max: float) -> np.ndarray:
-    """Nakamura and Hanafusa's damped inverse, from numpy's SVD (DESIGN.md, cartesian.py)."""
-    U, s, Vt = np.linalg.svd(J)
-    mu2 = (1.0 - (s[-1] / eps) ** 2) * mu_max**2 if s[-1] < eps else 0.0
-    return Vt.T @ np.diag(s / (s**2 + mu2)) @ U.T
-
-
 @pytest.mark.parametrize("q5", [1e-3, 5e-3, 0.05, 0.0])
 def test_io_fbl_near_a_wrist_singularity_uses_the_damped_inverse(q5: float) -> None:
     """At rest (dJ dq = 0, n = g) near and at a wrist singularity (s5 -> 0), u = M J#
@@ -812,13 +807,8 @@ def test_io_fbl_near_a_wrist_singularity_uses_the_damped_inverse(q5: float) -> N
     R_d = robot.fk(q0)[:3, :3]
     rows = []
     for q in (np.array([0.2, -1.3, 1.5, -0.8, q5, 0.3]), Q_STAR):
-        T = robot.fk(q)
-        from scipy.spatial.transform import Rotation
-
-        e = np.r_[np.array([0.1, 0.25, 0.3]) - T[:3, 3],
-                  Rotation.from_matrix(R_d @ T[:3, :3].T).as_rotvec()]  # fmt: skip
-        Jd = _damped_inverse(robot.jacobian(q), 0.05, 0.1)
-        want = robot.mass_matrix(q) @ Jd @ (80.0 * e) + robot.gravity(q)
+        p_d = np.array([0.1, 0.25, 0.3])
+        want = io_fbl_reference(robot, q, np.zeros(6), p_d, R_d, 80.0, 10.0, 0.1, 0.05)
         np.testing.assert_allclose(c.torque(0.0, q, np.zeros(6), Z0), want, rtol=1e-7, atol=1e-7)
         rows.append((q, want))
     Q = np.array([r[0] for r in rows])
@@ -827,16 +817,21 @@ def test_io_fbl_near_a_wrist_singularity_uses_the_damped_inverse(q5: float) -> N
 
 
 def test_io_fbl_on_the_grid_with_an_exactly_singular_row() -> None:
-    """q = 0 (s3 = s5 = 0) makes J exactly singular: the grid still gives each row's hot-path
-    torque (the damped inverse of every row)."""
+    """q = 0 (s3 = s5 = 0) makes J exactly singular: the grid still gives each row the law's
+    torque (the damped inverse of every row, written out in ``io_fbl_reference``)."""
+    robot = ur5core.UR5()
     c = C.make("io_fbl")
     q0 = np.array(C.Q0_CARTESIAN)
     c.reset(q0, np.zeros(6))
+    p_d, R_d = np.asarray(c.params.p_d, dtype=float), robot.fk(q0)[:3, :3]  # the start's
     Q = np.array([np.zeros(6), q0 + 0.1, Q_STAR])
     dQ = np.array([np.full(6, 0.2), np.full(6, -0.1), np.zeros(6)])
     U = c.torque(np.zeros(3), Q, dQ, np.zeros((3, 0)))
     for k in range(3):
-        np.testing.assert_allclose(U[k], c.torque(0.0, Q[k], dQ[k], Z0), rtol=1e-8, atol=1e-8)
+        want = io_fbl_reference(robot, Q[k], dQ[k], p_d, R_d, c.params.kp, c.params.kd,
+                                c.params.damping, c.params.singular_threshold)  # fmt: skip
+        scale = np.max(np.abs(want))
+        np.testing.assert_allclose(U[k], want, rtol=0, atol=1e-6 * scale)
 
 
 def test_cartesian_targets_and_start() -> None:
@@ -951,13 +946,9 @@ def test_io_fbl_grid_rows_at_the_damping_threshold(where: str) -> None:
     c = C.make("io_fbl", kp=80.0, damping=0.05, singular_threshold=float(eps))
     q0 = np.array(C.Q0_CARTESIAN)
     c.reset(q0, np.zeros(6))
-    from scipy.spatial.transform import Rotation
-
-    T = robot.fk(q)
     R_d = robot.fk(q0)[:3, :3]
-    e = np.r_[np.array([0.1, 0.2, 0.3]) - T[:3, 3],
-              Rotation.from_matrix(R_d @ T[:3, :3].T).as_rotvec()]  # fmt: skip
-    want = robot.mass_matrix(q) @ _damped_inverse(J, eps, 0.05) @ (80.0 * e) + robot.gravity(q)
+    p_d = np.asarray(c.params.p_d, dtype=float)
+    want = io_fbl_reference(robot, q, np.zeros(6), p_d, R_d, 80.0, c.params.kd, 0.05, eps)
     rows = np.array([q, Q_STAR])
     U = c.torque(np.zeros(2), rows, np.zeros((2, 6)), np.zeros((2, 0)))
     np.testing.assert_allclose(U[0], want, rtol=1e-7, atol=1e-7)

@@ -10,11 +10,12 @@ import re
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 import ur5core
 from ur5core import UR5Params
 from ur5core import controllers as C
+
+from .helpers import io_fbl_reference
 
 
 def _scaled_lengths(factor: float) -> UR5Params:
@@ -40,32 +41,6 @@ def test_base_parameter_rank_does_not_depend_on_the_unit_of_length(factor: float
     )
 
 
-def _io_fbl_reference(
-    robot: ur5core.UR5,
-    q: np.ndarray,
-    dq: np.ndarray,
-    p_d: np.ndarray,
-    R_d: np.ndarray,
-    kp: float,
-    kd: float,
-    mu_max: float,
-    eps: float,
-) -> np.ndarray:
-    """Section 4.3.3 written out: damped least squares ``J^T (J J^T + mu^2 I)^-1`` (the same
-    matrix as ``V diag(s / (s^2 + mu^2)) U^T``), ``dJ dq`` by central differences of the
-    geometric Jacobian along ``dq``, the orientation error as a rotation vector."""
-    J = robot.jacobian(q)
-    h = 1e-6
-    drift = (robot.jacobian(q + h * dq) - robot.jacobian(q - h * dq)) / (2 * h) @ dq
-    T = robot.fk(q)
-    e = np.concatenate([p_d - T[:3, 3], Rotation.from_matrix(R_d @ T[:3, :3].T).as_rotvec()])
-    a = kp * e - kd * (J @ dq) - drift
-    s_min = np.linalg.svd(J, compute_uv=False)[-1]
-    mu2 = (1.0 - (s_min / eps) ** 2) * mu_max**2 if s_min < eps else 0.0
-    ddq = J.T @ np.linalg.solve(J @ J.T + mu2 * np.eye(6), a)
-    return robot.inverse_dynamics(q, dq, ddq)
-
-
 def test_io_fbl_damped_inverse_near_a_singularity(robot: ur5core.UR5) -> None:
     """Near the wrist singularity (s5 ~ 1e-3) the damping is active; the single-configuration
     path and the batched path both equal the damped-inverse formula."""
@@ -78,9 +53,7 @@ def test_io_fbl_damped_inverse_near_a_singularity(robot: ur5core.UR5) -> None:
     assert np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1] < eps  # damping is on
     p_d = np.asarray(ctrl.params.p_d, dtype=float)
     R_d = robot.fk(q_start)[:3, :3]  # orientation held at the start's
-    expected = _io_fbl_reference(
-        robot, q, dq, p_d, R_d, ctrl.params.kp, ctrl.params.kd, mu_max, eps
-    )
+    expected = io_fbl_reference(robot, q, dq, p_d, R_d, ctrl.params.kp, ctrl.params.kd, mu_max, eps)
     single = ctrl.torque(0.0, q, dq, np.zeros(0))
     batch = ctrl.torque(np.zeros(2), np.stack([q, q]), np.stack([dq, dq]), np.zeros((2, 0)))
     scale = np.max(np.abs(expected))
@@ -105,7 +78,7 @@ def test_io_fbl_undamped_away_from_singularities(robot: ur5core.UR5) -> None:
         ctrl.reset(q_start, np.zeros(6))
         p_d = np.asarray(ctrl.params.p_d, dtype=float)
         R_d = robot.fk(q_start)[:3, :3]
-        expected = _io_fbl_reference(robot, q, dq, p_d, R_d, ctrl.params.kp, ctrl.params.kd,
+        expected = io_fbl_reference(robot, q, dq, p_d, R_d, ctrl.params.kp, ctrl.params.kd,
                                      0.3, eps)  # fmt: skip
         single = ctrl.torque(0.0, q, dq, np.zeros(0))
         batch = ctrl.torque(np.zeros(1), q[None], dq[None], np.zeros((1, 0)))[0]
