@@ -227,7 +227,7 @@ def test_slotine_li_law_written_out(rng):
         z = base_parameters(WRONG).values
         tau = ctrl.torque(t, q, dq, z)
         np.testing.assert_allclose(tau, M @ a + Cm @ v + g + 30.0 * s, rtol=1e-9, atol=1e-9)
-        Y = np.column_stack([ctrl.torque(t, q, dq, e) - 30.0 * s for e in np.eye(36)])
+        Y = MixedRegressor(WRONG)(q, dq, v, a)  # checked against Pinocchio above
         np.testing.assert_allclose(ctrl.state_derivative(t, q, dq, z), 0.5 * w * (Y.T @ s),
                                    rtol=1e-9, atol=1e-9 * np.abs(Y.T @ s).max())  # fmt: skip
         # the same state again (the kept evaluation) and a changed q, dq or t
@@ -245,10 +245,10 @@ def test_slotine_li_law_written_out(rng):
     after = ctrl.torque(t, q, dq, z)
     qd, dqd, ddqd = (np.asarray(x) for x in ctrl.target.trajectory.evaluate(t))
     v, a = dqd + 4.0 * (qd - q), ddqd + 4.0 * (dqd - dq)
-    want = dyn.rnea_unchecked(q, dq, np.zeros(6)) - dyn.gravity_unchecked(q)  # h(q, dq = 0)
     M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T
-    want = M @ a + want + dyn.gravity_unchecked(q) + 30.0 * (v - dq)
+    g = pin.computeGeneralizedGravity(model, data, q).copy()
+    want = M @ a + g + 30.0 * (v - dq)  # at rest: no Coriolis term
     np.testing.assert_allclose(after, want, rtol=1e-9, atol=1e-9)
     assert np.abs(after - before).max() > 1.0
 
@@ -270,8 +270,7 @@ def test_adaptive_gravity_law_written_out(rng):
         tau = ctrl.torque(0.0, q, dq, z)
         np.testing.assert_allclose(tau, 150.0 * (qd - q) - 9.0 * dq + g(q), rtol=1e-10,
                                    atol=1e-10)  # fmt: skip
-        Yg = np.column_stack([ctrl.torque(0.0, q, dq, e) - ctrl.torque(0.0, q, dq, 0 * e)
-                              for e in np.eye(36)])  # fmt: skip
+        Yg = MixedRegressor(WRONG).gravity(q)  # checked against Pinocchio above
         want = 3.0 * w * (Yg.T @ (5.0 * (qd - q) - dq))
         np.testing.assert_allclose(ctrl.state_derivative(0.0, q, dq, z), want, rtol=1e-9,
                                    atol=1e-9 * np.abs(want).max())  # fmt: skip
