@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from app.errors import FieldError, NotFoundError, QueueFullError
-from app.jobs import JobTable
+from app.jobs import FINISHED, JobTable
 from tests.serving import serve
 from ur5core import UR5Params
 from ur5core.regressor import base_parameters
@@ -29,16 +29,27 @@ FAST = {"harmonics": 3, "period": 6.0, "n_samples": 30, "max_iterations": 4, "n_
 STAGES = ["queued", "starting", "design", "experiment", "identify", "done"]
 
 
-def _poll(client, url: str, timeout: float = 300.0) -> list[dict]:
-    seen, end = [], time.monotonic() + timeout
+def _until(client, url: str, pred, timeout: float = 60.0, seen: list | None = None):
+    """The first answer of ``GET url`` that satisfies ``pred`` (every answer appended to
+    ``seen``); ``client`` a TestClient or an httpx.Client."""
+    end, view = time.monotonic() + timeout, None
     while time.monotonic() < end:
         r = client.get(url)
         assert r.status_code == 200, r.text
-        seen.append(r.json())
-        if seen[-1]["status"] in ("done", "failed"):
-            return seen
+        view = r.json()
+        if seen is not None:
+            seen.append(view)
+        if pred(view):
+            return view
         time.sleep(0.05)
-    raise AssertionError(f"job not finished after {timeout} s: {seen[-1]}")
+    raise AssertionError(f"not reached in {timeout} s: {view}")
+
+
+def _poll(client, url: str, timeout: float = 300.0) -> list[dict]:
+    """Every view of the job until it has finished (done, failed or cancelled)."""
+    seen: list[dict] = []
+    _until(client, url, lambda v: v["status"] in FINISHED, timeout, seen)
+    return seen
 
 
 def test_job_identifies_the_payload_plant_with_progress(client):
@@ -110,16 +121,6 @@ def test_job_table_bounds_its_queue_and_reports_failures():
 LONG = {"validate_on": "none"}
 
 
-def _until(client, url: str, pred, timeout: float = 60.0) -> dict:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        view = client.get(url).json()
-        if pred(view):
-            return view
-        time.sleep(0.05)
-    raise AssertionError(f"not reached in {timeout} s: {view}")
-
-
 def test_cancel_stops_a_running_job_and_frees_the_worker(client):
     job = client.post("/api/identification/jobs", json=LONG).json()
     url = job["urls"]["self"]
@@ -157,14 +158,11 @@ def test_an_abandoned_synchronous_request_cancels_its_job(tmp_path):
                      b"Content-Type: application/json\r\n"
                      b"Content-Length: %d\r\n\r\n%s" % (len(body), body))  # fmt: skip
         with httpx.Client(base_url=srv.url, timeout=10) as c:
-            end = time.monotonic() + 60
-            while time.monotonic() < end:
-                jobs = c.get("/api/identification/jobs").json()
-                if jobs and jobs[0]["stage"] == "design" and jobs[0]["progress"] > 0:
-                    break
-                time.sleep(0.05)
-            else:
-                raise AssertionError(f"the job did not start its design: {jobs}")
+            jobs = _until(  # the job's design has started
+                c,
+                "/api/identification/jobs",
+                lambda js: bool(js) and js[0]["stage"] == "design" and js[0]["progress"] > 0,
+            )
             sock.close()
             view = _until(c, jobs[0]["urls"]["self"], lambda v: v["status"] != "running", 30)
             assert view["status"] == "cancelled" and view["progress"] < 0.8, view
