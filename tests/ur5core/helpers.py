@@ -86,3 +86,10 @@ def io_fbl_reference(
     mu2 = (1.0 - (s_min / eps) ** 2) * mu_max**2 if s_min < eps else 0.0
     ddq = J.T @ np.linalg.solve(J @ J.T + mu2 * np.eye(6), a)
     return robot.inverse_dynamics(q, dq, ddq)
+
+
+def gravity_gradient_norm_fd(robot: ur5core.UR5, q: np.ndarray, h: float = 1e-6) -> float:
+    """``||dg/dq||_2`` at ``q`` by central differences of ``robot.gravity``."""
+    G = np.column_stack([(robot.gravity(q + h * e) - robot.gravity(q - h * e)) / (2 * h)
+                         for e in np.eye(6)])  # fmt: skip
+    return float(np.linalg.norm(G, 2))

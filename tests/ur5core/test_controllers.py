@@ -19,6 +19,8 @@ from ur5core import controllers as C
 from ur5core import kinematics
 from ur5core.params import UR5Params
 
+from .helpers import gravity_gradient_norm_fd
+
 IDS = (
     "pd",
     "pd_gravity",
@@ -233,18 +235,9 @@ def test_ilc_bound_against_finite_differences(robot: ur5core.UR5) -> None:
     b = C.ilc_bound(UR5Params(), gamma=3.0)
     assert b.kp_min == b.alpha and b.gamma_min == 2.0
 
-    def fd_norm(q: np.ndarray) -> float:
-        h = 1e-6
-        G = np.empty((6, 6))
-        for k in range(6):
-            d = np.zeros(6)
-            d[k] = h
-            G[:, k] = (robot.gravity(q + d) - robot.gravity(q - d)) / (2 * h)
-        return float(np.linalg.norm(G, 2))
-
-    assert fd_norm(np.array(b.q_argmax)) == pytest.approx(b.alpha, rel=1e-6)
+    assert gravity_gradient_norm_fd(robot, np.array(b.q_argmax)) == pytest.approx(b.alpha, rel=1e-6)
     rng = np.random.default_rng(7)
-    samples = [fd_norm(q) for q in rng.uniform(-np.pi, np.pi, (200, 6))]
+    samples = [gravity_gradient_norm_fd(robot, q) for q in rng.uniform(-np.pi, np.pi, (200, 6))]
     assert max(samples) <= b.alpha * (1 + 1e-6)
     # The gravity gradient is bounded by sum_i m_i |g| * reach^2-type terms: a sanity range.
     assert 30.0 < b.alpha < 120.0

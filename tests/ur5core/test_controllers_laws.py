@@ -40,7 +40,7 @@ from ur5core.errors import (
 from ur5core.params import UR5Params
 from ur5core.trajectory import JointInterpolation
 
-from .helpers import io_fbl_reference
+from .helpers import gravity_gradient_norm_fd, io_fbl_reference
 
 QD = np.array([math.pi / 4, math.pi / 2, math.pi / 8, math.pi / 3, math.pi / 4, math.pi / 5])
 Z0 = np.zeros(0)
@@ -744,18 +744,12 @@ def test_ilc_bound_maximum_is_a_local_maximum_of_the_gradient_norm() -> None:
     B._ilc_bound.cache_clear()
     robot = ur5core.UR5()
 
-    def fd_norm(q: np.ndarray) -> float:
-        h = 1e-6
-        G = np.column_stack([(robot.gravity(q + h * e) - robot.gravity(q - h * e)) / (2 * h)
-                             for e in np.eye(6)])  # fmt: skip
-        return float(np.linalg.norm(G, 2))
-
     b = C.ilc_bound(samples=50, seed=3)
     qa = np.array(b.q_argmax)
-    assert fd_norm(qa) == pytest.approx(b.alpha, rel=1e-6)
+    assert gravity_gradient_norm_fd(robot, qa) == pytest.approx(b.alpha, rel=1e-6)
     rng = np.random.default_rng(11)
     for _ in range(10):
-        assert fd_norm(qa + rng.normal(0, 1e-2, 6)) <= b.alpha * (1 + 1e-7)
+        assert gravity_gradient_norm_fd(robot, qa + rng.normal(0, 1e-2, 6)) <= b.alpha * (1 + 1e-7)
     other = C.ilc_bound(samples=50, seed=4)
     assert other.alpha == pytest.approx(b.alpha, rel=1e-5)
     assert other.samples == 50 and b != other
