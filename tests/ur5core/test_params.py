@@ -91,22 +91,15 @@ def test_every_value_is_overridable() -> None:
     "changes",
     [
         {"a": [0.0] * 5},
-        {"d": [0.0, 0.0, np.nan, 0.0, 0.0, 0.0]},
         {"alpha": ["x"] * 6},
-        {"masses": [1, 1, 0, 1, 1, 1]},
         {"masses": [1, 1, 1, 1, 1, np.inf]},
-        {"inertias": np.stack([np.diag([1.0, 1.0, 3.0])] * 6)},  # I1 + I2 < I3
         {"inertias": np.stack([np.diag([1.0, -1.0, 1.0])] * 6)},
-        {"inertias": np.stack([np.array([[1, 0.5, 0], [0, 1, 0], [0, 0, 1.0]])] * 6)},
-        {"q_min": [0.0] * 6, "q_max": [0.0] * 6},
-        {"dq_max": [0.0] * 6},
         {"tau_max": [-1.0] * 6},
-        {"friction_viscous": [-0.1] * 6},
-        {"armature": [-0.1] * 6},
         {"gravity": [0, -9.81]},
     ],
 )
 def test_bad_values_raise_ur5error(changes) -> None:
+    """More bad values (test_bad_values_name_the_field has the rest, with their messages)."""
     with pytest.raises(ur5core.UR5Error):
         UR5Params(**changes)
     with pytest.raises(ur5core.UR5Error):
@@ -114,19 +107,13 @@ def test_bad_values_raise_ur5error(changes) -> None:
 
 
 def test_bad_variants_and_robots_raise_ur5error() -> None:
+    """More bad variants (test_bad_variants_name_what_is_wrong has the rest, with messages)."""
     p = UR5Params()
     for bad in (
-        lambda: p.replace(mass=[1.0] * 6),  # unknown field (it is "masses")
-        lambda: p.with_payload(-1.0),
         lambda: p.with_payload(np.nan),
-        lambda: p.with_payload("heavy"),
         lambda: p.with_payload(None),  # type: ignore[arg-type]
-        lambda: p.with_payload(1.0, com=[0.0, 0.1]),
-        lambda: p.with_payload(1.0, inertia=np.eye(2)),
         lambda: p.scaled(mass=0.0),
-        lambda: p.scaled(mass=[1.0, 2.0]),
         lambda: p.scaled(com="abc"),
-        lambda: p.scaled(inertia=np.nan),
         lambda: ur5core.UR5("ur5"),  # type: ignore[arg-type]
     ):
         with pytest.raises(ur5core.UR5Error):
@@ -206,9 +193,12 @@ def test_robot_object_holds_its_params() -> None:
     ],
 )
 def test_bad_values_name_the_field(changes, message) -> None:
-    """Each rule's error names the field and what is wrong (zero limits are bad too)."""
+    """Each rule's error names the field and what is wrong (zero limits are bad too), built
+    or replaced."""
     with pytest.raises(ur5core.InvalidParameterError, match=message):
         UR5Params(**changes)
+    with pytest.raises(ur5core.InvalidParameterError, match=message):
+        UR5Params().replace(**changes)
 
 
 def test_inertia_rules_at_their_edges() -> None:

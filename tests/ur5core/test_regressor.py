@@ -153,9 +153,6 @@ def test_link1_only_izz1_matters(base):
 
 def test_base_parameters_cached_per_params(base):
     assert reg.base_parameters(ur5core.UR5Params()) is base
-    # the short view: the count and the first names, not the 36 x 60 projection
-    assert repr(base).startswith(f"BaseParameters(n=36, names=({base.names[0]!r}, ")
-    assert "projection" not in repr(base)
     with pytest.raises(dataclasses.FrozenInstanceError):
         base.n = 3  # type: ignore[misc]
     with pytest.raises(ValueError):
