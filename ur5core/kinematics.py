@@ -157,16 +157,37 @@ def _fk_closed_form(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.flo
     return out.reshape(batch + (4, 4))
 
 
-def _fk_chunk(params: UR5Params, th: NDArray[np.float64], T: NDArray[np.float64]) -> None:
-    """Rows 0..2 of ``T`` (4, 4, m) from DH angles ``th`` (m, 6)."""
-    a2, a3 = float(params.a[1]), float(params.a[2])
-    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+def _ur_trig(th: NDArray[np.float64], n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """cos and sin (n, m) of the first ``n`` of ``t1, t2, t2 + t3, t2 + t3 + t4, t5, t6``, the
+    angles of the UR layout's closed form, from DH angles ``th`` (m, 6)."""
     t1, t2, t3, t4, t5, t6 = th.T
     t23 = t2 + t3
-    t234 = t23 + t4
-    ang = np.stack([t1, t2, t23, t234, t5, t6])
-    c1, c2, c23, c234, c5, c6 = np.cos(ang)
-    s1, s2, s23, s234, s5, s6 = np.sin(ang)
+    ang = np.stack([t1, t2, t23, t23 + t4, t5, t6][:n])
+    return np.cos(ang), np.sin(ang)
+
+
+def _ur_origin(
+    params: UR5Params, c: NDArray[np.float64], s: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The flange origin's x, y, z rows (m,) from :func:`_ur_trig`'s ``c``, ``s``."""
+    a2, a3 = float(params.a[1]), float(params.a[2])
+    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
+    c1, c2, c23, c234, c5 = c[:5]
+    s1, s2, s23, s234, s5 = s[:5]
+    px = a2 * c2 + a3 * c23 + d5 * s234 + d6 * (-c234 * s5)
+    pz = d4 + d6 * c5
+    return (
+        c1 * px + s1 * pz,
+        s1 * px - c1 * pz,
+        a2 * s2 + a3 * s23 - d5 * c234 + d6 * (-s234 * s5) + d1,
+    )
+
+
+def _fk_chunk(params: UR5Params, th: NDArray[np.float64], T: NDArray[np.float64]) -> None:
+    """Rows 0..2 of ``T`` (4, 4, m) from DH angles ``th`` (m, 6)."""
+    c, s = _ur_trig(th, 6)
+    c1, c2, c23, c234, c5, c6 = c
+    s1, s2, s23, s234, s5, s6 = s
     # R_1_6 = Rz(t234) @ [[c5 c6, -c5 s6, -s5], [s6, c6, 0], [s5 c6, -s5 s6, c5]]
     c5c6, c5s6 = c5 * c6, c5 * s6
     r00 = c234 * c5c6 - s234 * s6
@@ -174,47 +195,30 @@ def _fk_chunk(params: UR5Params, th: NDArray[np.float64], T: NDArray[np.float64]
     r02 = -c234 * s5
     r20 = s5 * c6
     r21 = -s5 * s6
-    px = a2 * c2 + a3 * c23 + d5 * s234 + d6 * r02
-    pz = d4 + d6 * c5
     # world = [x1 y1 z1] @ local: row x = c1 * l0 + s1 * l2, row y = s1 * l0 - c1 * l2.
     T[0, 0] = c1 * r00 + s1 * r20
     T[0, 1] = c1 * r01 + s1 * r21
     T[0, 2] = c1 * r02 + s1 * c5
-    T[0, 3] = c1 * px + s1 * pz
     T[1, 0] = s1 * r00 - c1 * r20
     T[1, 1] = s1 * r01 - c1 * r21
     T[1, 2] = s1 * r02 - c1 * c5
-    T[1, 3] = s1 * px - c1 * pz
     T[2, 0] = s234 * c5c6 + c234 * s6
     T[2, 1] = c234 * c6 - s234 * c5s6
     T[2, 2] = -s234 * s5
-    T[2, 3] = a2 * s2 + a3 * s23 - d5 * c234 + d6 * T[2, 2] + d1
+    T[0, 3], T[1, 3], T[2, 3] = _ur_origin(params, c, s)
 
 
 def flange_positions_unchecked(params: UR5Params, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """(m, 3) flange origins [m] of the configurations ``q`` (m, 6) (trusted float64).
 
-    ``fk(params, q)[:, :3, 3]`` without the orientations: the UR layout's closed form keeps
-    :func:`_fk_chunk`'s expressions for the translation column (the same values, bitwise),
-    other tables take :func:`fk`. The simulator's output grid (``p``, ``p_d``) uses it.
+    ``fk(params, q)[:, :3, 3]`` without the orientations (the same values, bitwise: one
+    closed form, :func:`_ur_origin`, for both); other tables take :func:`fk`. The simulator's
+    output grid (``p``, ``p_d``) uses it.
     """
     if not has_ur_layout(params):
         return fk(params, q)[:, :3, 3]
-    a2, a3 = float(params.a[1]), float(params.a[2])
-    d1, d4, d5, d6 = (float(params.d[i]) for i in (0, 3, 4, 5))
-    th = q + params.theta_offset
-    t1, t2, t3, t4, t5 = th.T[:5]
-    t23 = t2 + t3
-    t234 = t23 + t4
-    ang = np.stack([t1, t2, t23, t234, t5])
-    c1, c2, c23, c234, c5 = np.cos(ang)
-    s1, s2, s23, s234, s5 = np.sin(ang)
-    px = a2 * c2 + a3 * c23 + d5 * s234 + d6 * (-c234 * s5)
-    pz = d4 + d6 * c5
     out = np.empty((q.shape[0], 3))
-    out[:, 0] = c1 * px + s1 * pz
-    out[:, 1] = s1 * px - c1 * pz
-    out[:, 2] = a2 * s2 + a3 * s23 - d5 * c234 + d6 * (-s234 * s5) + d1
+    out[:, 0], out[:, 1], out[:, 2] = _ur_origin(params, *_ur_trig(q + params.theta_offset, 5))
     return out
 
 
