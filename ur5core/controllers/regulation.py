@@ -118,12 +118,17 @@ class Regulation(Controller):
     _qd: F64
     _pd_blocks: tuple[F64, F64, F64] | None = None
 
-    def _pd_jacobian(self, kp: float) -> tuple[F64, F64, F64]:
+    def _pd_gain(self) -> float:
+        """The law's proportional gain on ``qd - q`` (``Kp``; the ILC's ``gamma Kp``)."""
+        return float(self.params.kp)
+
+    def _pd_jacobian(self) -> tuple[F64, F64, F64]:
         """``(-kp I, -Kd I, (6, 0) zeros)``, the constant partials of a PD law with the
-        proportional gain ``kp``; computed once (the parameters are frozen) and read-only."""
+        proportional gain ``kp = _pd_gain()``; computed once (the parameters are frozen) and
+        read-only."""
         blocks = self._pd_blocks
         if blocks is None:
-            blocks = (-kp * _EYE, -self.params.kd * _EYE, np.zeros((6, 0)))
+            blocks = (-self._pd_gain() * _EYE, -self.params.kd * _EYE, np.zeros((6, 0)))
             for b in blocks:
                 b.setflags(write=False)
             self._pd_blocks = blocks
@@ -159,7 +164,7 @@ class PD(Regulation):
         return k.kp * (self._qd - q) - k.kd * dq
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        return self._pd_jacobian(self.params.kp)
+        return self._pd_jacobian()
 
 
 class PDGravity(Regulation):
@@ -199,7 +204,7 @@ class PDGravity(Regulation):
         self._compensation1 = self.dyn.gravity_unchecked if plain else self._compensation
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        kp_eye, kd_eye, tz = self._pd_jacobian(self.params.kp)
+        kp_eye, kd_eye, tz = self._pd_jacobian()
         return self._compensation_gradient(q) + kp_eye, kd_eye, tz
 
 
@@ -256,7 +261,7 @@ class PDGravityDesired(Regulation):
         return k.kp * (self._qd - q) - k.kd * dq + self._gd
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        return self._pd_jacobian(self.params.kp)
+        return self._pd_jacobian()
 
 
 class PID(Regulation):
@@ -322,14 +327,16 @@ class ILCGravity(Regulation):
         super().reset(q0, dq0, reference)
         self.u_hat = np.zeros(6)
         self.iteration = 0
-        self._gkp = np.full(6, self.params.gamma * self.params.kp)
+        self._gkp = np.full(6, self._pd_gain())
+
+    def _pd_gain(self) -> float:
+        return float(self.params.gamma * self.params.kp)
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         return self._gkp * (self._qd - q) - self.k.kd * dq + self.u_hat
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        p = self.params
-        return self._pd_jacobian(p.gamma * p.kp)
+        return self._pd_jacobian()
 
     def update_times(self, duration: float) -> tuple[float, ...]:
         period = float(self.params.period)
