@@ -519,20 +519,24 @@ def test_batches_broadcast_over_leading_axes(dyn, rng):
     np.testing.assert_allclose(dyn.gravity(q0.astype(np.float32)), dyn.gravity(q0), atol=1e-5)
 
 
+#: The checked methods and the names of their arguments (the errors name them).
+SIGNATURES = {
+    "mass_matrix": ("q",), "gravity": ("q",), "potential_energy": ("q",),
+    "flange_pose": ("q",), "friction": ("dq",), "friction_slope": ("dq",),
+    "coriolis": ("q", "dq"), "nonlinear_effects": ("q", "dq"),
+    "kinetic_energy": ("q", "dq"), "inverse_dynamics": ("q", "dq", "ddq"),
+    "forward_dynamics": ("q", "dq", "tau"),
+}  # fmt: skip
+
+
 @pytest.mark.parametrize(
     "bad",
     [np.zeros(5), np.zeros((2, 7)), [0, 0, 0, np.nan, 0, 0], np.full(6, np.inf), "q", [[1, 2]]],
 )
 def test_bad_input_raises_ur5error(dyn, bad):
-    methods = {
-        "mass_matrix": 1, "gravity": 1, "potential_energy": 1, "flange_pose": 1,
-        "coriolis": 2, "nonlinear_effects": 2, "kinetic_energy": 2, "friction": 1,
-        "friction_slope": 1,
-        "inverse_dynamics": 3, "forward_dynamics": 3,
-    }  # fmt: skip
-    for name, n_args in methods.items():
-        for pos in range(n_args):
-            args = [np.zeros(6)] * n_args
+    for name, names in SIGNATURES.items():
+        for pos in range(len(names)):
+            args = [np.zeros(6)] * len(names)
             args[pos] = bad
             with pytest.raises(ur5core.UR5Error):
                 getattr(dyn, name)(*args)
@@ -540,14 +544,7 @@ def test_bad_input_raises_ur5error(dyn, bad):
 
 def test_bad_input_errors_name_the_argument(dyn):
     """Each method's error names the argument that is wrong (q, dq, ddq or tau)."""
-    signatures = {
-        "mass_matrix": ("q",), "gravity": ("q",), "potential_energy": ("q",),
-        "flange_pose": ("q",), "friction": ("dq",), "friction_slope": ("dq",),
-        "coriolis": ("q", "dq"), "nonlinear_effects": ("q", "dq"),
-        "kinetic_energy": ("q", "dq"), "inverse_dynamics": ("q", "dq", "ddq"),
-        "forward_dynamics": ("q", "dq", "tau"),
-    }  # fmt: skip
-    for method, names in signatures.items():
+    for method, names in SIGNATURES.items():
         for pos, name in enumerate(names):
             args = [np.zeros(6)] * len(names)
             # a list takes the checked path, a (6,) float64 array the fast one

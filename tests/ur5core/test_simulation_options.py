@@ -134,12 +134,6 @@ def test_each_bad_option_names_itself(bad: dict, message: str) -> None:
         SimOptions(**bad)
 
 
-@pytest.mark.parametrize("bad", [{"duration": -1.0}, {"method": "RK4"}, {"label": "x"}])
-def test_options_are_validated_on_construction(bad: dict) -> None:
-    with pytest.raises(ur5core.UR5Error):
-        SimOptions(**bad)
-
-
 def test_unknown_option_lists_the_available_ones(robot: ur5core.UR5) -> None:
     with pytest.raises(ur5core.InvalidParameterError, match=r"\['max_sped'\].*'max_speed'"):
         ur5core.simulate(robot, C.make("pd"), max_sped=10.0)
