@@ -64,9 +64,8 @@ def test_a_colliding_ghost_is_tinted_and_the_toggle_hides_it(live_server, page) 
             ),
             timeout=30,
         ), (j, scene_state(live_server)["view"]["q"], box.input_value())
-    state = scene_state(live_server)
-    assert np.allclose(state["view"]["q"], Q_FREE, atol=2e-3), state["view"]["q"]
     view = scene_state(live_server)["view"]
+    assert np.allclose(view["q"], Q_FREE, atol=2e-3), view["q"]
     colliding = np.array(view["colliding"])
     ghosts = view["ghosts"]
     # independently: which of the shown ghosts go through the floor
