@@ -9,7 +9,8 @@ the thirteen controllers of the report and a stiff closed-loop simulator.
 >>> robot.fk([0, 0, 0, 0, 0, 0]).shape
 (4, 4)
 
-ur5core imports numpy, scipy and pinocchio only; never fastapi, viser or pydantic.
+ur5core imports numpy, scipy and pinocchio only; never fastapi, viser or pydantic. On glibc
+it keeps the heap between a run's stages (``ur5core._heap``; ``UR5_KEEP_HEAP=0`` does not).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from ._heap import keep_heap
 from .errors import (
     InvalidParameterError,
     NonFiniteError,
@@ -28,6 +30,8 @@ from .params import UR5Params
 from .robot import UR5
 
 __version__ = "0.1.0"
+
+keep_heap()
 
 # Heavier submodules load on first use, so `import ur5core` stays cheap. The simulator
 # is the package `simulation/` (no submodule is named `simulate`), so that the function

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_joints
 from .params import UR5Params, cached_per_params
+from .transforms import cross_columns
 
 __all__ = [
     "dh_transforms",
@@ -26,6 +27,7 @@ __all__ = [
     "jacobian",
     "jacobian_of_frames",
     "position_jacobian_unchecked",
+    "ur_jacobian_inverse_unchecked",
 ]
 
 
@@ -358,6 +360,69 @@ def position_jacobian_unchecked(
         return _jacobian_scalar(params, q)
     F = frames(params, q)
     return F[6, :3, 3], jacobian_of_frames(F)
+
+
+def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a . b`` over axis 0 of (3, N) arrays (or (3, 1))."""
+    out: NDArray[np.float64] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return out
+
+
+def ur_jacobian_inverse_unchecked(
+    z: NDArray[np.float64], o: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``J^-1`` (6, 6, N) of the UR layout's Jacobian (:func:`jacobian`: flange origin, base
+    frame) in closed form, ``[:, :, n]`` the inverse at sample n, from the frames' axes ``z``
+    and origins ``o`` (7, 3, N) of :func:`frame_axes_unchecked` (``has_ur_layout`` trusted).
+
+    With ``a = z_1 = z_2 = z_3`` (joints 2 - 4 parallel) and ``c = o_5`` on the axes of joints
+    5 and 6 (``a_5 = 0``), ``J dq = (v, w)`` at the flange ``p`` is, at ``c``,
+    ``v_c = v + w x (c - p) = sum_{i<4} z_i x (c - o_i) dq_i`` and
+    ``w = z_0 dq_0 + a s + z_4 dq_4 + z_5 dq_5`` with ``s = dq_1 + dq_2 + dq_3``. Then
+    ``a . v_c`` gives ``dq_0`` (shoulder: ``a . (z_0 x (c - o_0))``), the 3 x 3 system
+    ``[a z_4 z_5] (s, dq_4, dq_5) = w - z_0 dq_0`` the wrist (``a . (z_4 x z_5)``), and the
+    part of ``v_c`` normal to ``a``, ``a x sum (c - o_i) dq_i``, with ``s`` the elbow: a 2 x 2
+    system in the plane normal to ``a`` (``a . ((o_1 - o_2) x (o_1 - o_3))``). Each row of
+    ``J^-1`` is a few cross products (about 60 numpy operations on rows of N values, a
+    quarter of LAPACK's batched inverse at N = 5001). A singular sample's rows are not
+    finite (divisions by zero, without warnings).
+    """
+    n = z.shape[2]
+    z0, a, z4, z5 = z[0], z[1], z[4], z[5]
+    c = o[5]
+    delta = c - o[6]  # c - p
+    inv = np.empty((6, 6, n))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # A row (r_v, r_w) of J^-1 is the functional r_v . v + r_w . w; v_c . y is
+        # v . y + w . (delta x y).
+        m0 = cross_columns(z0, c - o[0])
+        den0 = 1.0 / _dot(a, m0)
+        row0 = inv[0]
+        row0[:3] = a * den0
+        row0[3:] = cross_columns(delta, row0[:3])
+        # the wrist, by Cramer's rule: s, dq_4, dq_5 from w - z_0 dq_0
+        n45, n5a, na4 = cross_columns(z4, z5), cross_columns(z5, a), cross_columns(a, z4)
+        det_w = 1.0 / _dot(a, n45)
+        S = np.empty((6, n))
+        for k, normal in ((None, n45), (4, n5a), (5, na4)):
+            row = S if k is None else inv[k]
+            np.multiply(row0, -_dot(z0, normal) * det_w, out=row)
+            row[3:] += normal * det_w
+        # the elbow: x_2 (o_1 - o_2) + x_3 (o_1 - o_3) = g, normal to a, with
+        # g = (v_c - m0 dq_0) x a - (c - o_1) s
+        e, f, d1 = o[1] - o[2], o[1] - o[3], c - o[1]
+        den = 1.0 / _dot(a, cross_columns(e, f))
+        for k, (x, y) in ((2, (f, a)), (3, (a, e))):
+            side = cross_columns(x, y) * den
+            u = cross_columns(a, side)
+            row = inv[k]
+            np.multiply(row0, -_dot(m0, u), out=row)
+            row[:3] += u
+            row[3:] += cross_columns(delta, u)
+            row -= _dot(d1, side) * S
+        np.subtract(S, inv[2], out=inv[1])
+        inv[1] -= inv[3]
+    return inv
 
 
 def jacobian_of_frames(F: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -828,6 +828,30 @@ def test_io_fbl_on_the_grid_with_an_exactly_singular_row() -> None:
         np.testing.assert_allclose(U[k], want, rtol=0, atol=1e-6 * scale)
 
 
+@pytest.mark.parametrize("table", ["ur5", "off the UR layout"])
+def test_io_fbl_grid_equals_its_reference(table: str) -> None:
+    """The output grid's law (the closed-form J^-1 of the UR layout; LAPACK's inverse for a
+    model whose DH table is not of that layout: joint 3's axis tilted by 0.2 rad) against the
+    law written out with Pinocchio (``io_fbl_reference``) on moving, regular states."""
+    model = UR5Params()
+    if table != "ur5":
+        model = model.replace(alpha=[math.pi / 2, 0.2, 0.0, math.pi / 2, -math.pi / 2, 0.0])
+    robot = ur5core.UR5(model)
+    c = C.make("io_fbl", model=model)
+    assert ur5core.kinematics.has_ur_layout(model) == (table == "ur5")
+    q0 = np.array(C.Q0_CARTESIAN)
+    c.reset(q0, np.zeros(6))
+    p_d, R_d = np.asarray(c.params.p_d, dtype=float), robot.fk(q0)[:3, :3]
+    rng = np.random.default_rng(3)
+    Q = q0 + rng.uniform(-0.3, 0.3, (6, 6))
+    dQ = rng.uniform(-0.5, 0.5, (6, 6))
+    U = c.torque(np.zeros(6), Q, dQ, np.zeros((6, 0)))
+    for k in range(6):
+        want = io_fbl_reference(robot, Q[k], dQ[k], p_d, R_d, c.params.kp, c.params.kd,
+                                c.params.damping, c.params.singular_threshold)  # fmt: skip
+        np.testing.assert_allclose(U[k], want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
+
+
 def test_cartesian_targets_and_start() -> None:
     robot = ur5core.UR5()
     c = C.make("task_pd", p_d=[0.2, -0.1, 0.4])

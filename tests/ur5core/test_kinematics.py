@@ -296,3 +296,30 @@ def test_position_jacobian_of_the_ur_layout_matches_pinocchio(robot, urdf_model,
         np.testing.assert_allclose(pos, R.T @ data.oMf[tool0].translation, atol=1e-12)
         np.testing.assert_allclose(J[:3], R.T @ J_ref[:3], atol=1e-12)
         np.testing.assert_allclose(J[3:], R.T @ J_ref[3:], atol=1e-12)
+
+
+@pytest.mark.parametrize("table", ["ur5", "other lengths"])
+def test_ur_jacobian_inverse_is_lapacks_inverse(table: str, rng) -> None:
+    """The closed-form J^-1 of the UR layout against LAPACK's inverse of the elementary
+    Jacobian (finite differences of the DH product) and as a right inverse, to within the
+    condition number's share of rounding, on random configurations (any lengths, offsets)."""
+    p = _UR
+    if table == "other lengths":
+        p = _UR.replace(
+            d=[0.2, 0.0, 0.0, -0.1, 0.15, 0.05],
+            a=[0.0, -0.6, -0.5, 0.0, 0.0, 0.0],
+            theta_offset=[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
+        )
+    qs = rng.uniform(-np.pi, np.pi, size=(400, 6))
+    _, _, z, o = kinematics.frame_axes_unchecked(p, qs)
+    inv = kinematics.ur_jacobian_inverse_unchecked(z, o).transpose(2, 0, 1)
+    J = kinematics.jacobian(p, qs)
+    cond = np.linalg.cond(J)
+    scale = np.abs(np.linalg.inv(J)).max(axis=(1, 2))
+    err = np.abs(inv - np.linalg.inv(J)).max(axis=(1, 2)) / scale
+    assert np.all(err <= 1e-14 * cond), (err / cond).max()
+    resid = np.abs(J @ inv - np.eye(6)).max(axis=(1, 2))
+    assert np.all(resid <= 1e-14 * cond), (resid / cond).max()
+    for k in range(3):  # the batch Jacobian itself, against the elementary DH product
+        J_ref = _fd_jacobian(lambda x: elementary_frames(p, x)[6], qs[k])
+        np.testing.assert_allclose(J[k], J_ref, atol=1e-8)

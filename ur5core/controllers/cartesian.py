@@ -244,6 +244,7 @@ class IOFeedbackLinearization(Cartesian):
         super().__init__(params, model)
         # [I | b] of the LU solve in _accel (column 6 takes b)
         self._lu_rhs = np.asfortranarray(np.hstack([_EYE, np.zeros((6, 1))]))
+        self._ur_layout = kinematics.has_ur_layout(self.model)
 
     def _accel(self, q: F64, dq: F64) -> F64:
         pr = self.params
@@ -308,27 +309,40 @@ class IOFeedbackLinearization(Cartesian):
         b[:3] = pr.kp * (self._p_d[:, None] - o_e) - pr.kd * v[6] - (lin * dqc).sum(axis=0)
         b[3:] = pr.kp * rotation_log_unchecked(E.transpose(2, 0, 1)).T - pr.kd * w[5]
         b[3:] -= (dz * dqc).sum(axis=0)
-        b = b.T
-        J = np.empty((n, 6, 6))
-        J[:, :3] = cross_columns(z, arm).transpose(2, 1, 0)
-        J[:, 3:] = z.transpose(2, 1, 0)
         # Where J is regular (no damping) the damped inverse is J^-1. A row is certainly
         # regular when 1 / |J^-1|_F (a lower bound of s_min) reaches eps: those take J^-1 b,
-        # the SVD only the others (the batched SVD costs several times the inverse).
+        # the SVD only the others (the batched SVD costs several times the inverse). J^-1 of
+        # the UR layout in closed form (6, 6, N); LAPACK's batched inverse (N, 6, 6) else.
         eps = pr.singular_threshold
-        try:
-            inv = np.linalg.inv(J)
-            near = ~(np.sqrt(np.einsum("nij,nij->n", inv, inv)) * eps <= 1.0)
-        except np.linalg.LinAlgError:  # an exactly singular row
-            inv, near = J, np.ones(n, dtype=bool)
-        out = np.einsum("nij,nj->ni", inv, b)
+        J: F64 | None = None
+        if self._ur_layout:
+            inv = kinematics.ur_jacobian_inverse_unchecked(z_all, o)
+            near = ~(np.sqrt(np.einsum("kmn,kmn->n", inv, inv)) * eps <= 1.0)
+            out = np.einsum("kmn,mn->nk", inv, b)
+        else:
+            J = self._jacobians(z, arm)
+            try:
+                inv_n = np.linalg.inv(J)
+                near = ~(np.sqrt(np.einsum("nij,nij->n", inv_n, inv_n)) * eps <= 1.0)
+            except np.linalg.LinAlgError:  # an exactly singular row
+                inv_n, near = J, np.ones(n, dtype=bool)
+            out = np.einsum("nij,jn->ni", inv_n, b)
         if near.any():
+            J = self._jacobians(z, arm) if J is None else J
             U, sv, Vt = np.linalg.svd(J[near])
             c = (sv / (sv * sv + self._mu2(sv[:, -1])[:, None])) * np.einsum(
-                "nji,nj->ni", U, b[near]
+                "nji,jn->ni", U, b[:, near]
             )
             out[near] = np.einsum("nji,nj->ni", Vt, c)
         return out
+
+    @staticmethod
+    def _jacobians(z: F64, arm: F64) -> F64:
+        """(N, 6, 6) Jacobians from the joint axes ``z`` and the arms ``o_6 - o`` (6, 3, N)."""
+        J = np.empty((z.shape[2], 6, 6))
+        J[:, :3] = cross_columns(z, arm).transpose(2, 1, 0)
+        J[:, 3:] = z.transpose(2, 1, 0)
+        return J
 
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         if q.ndim == 1:
