@@ -314,10 +314,12 @@ class Integrator:
             return
         t, y = np.concatenate(ts), np.vstack(ys)
         tau = self._torques(ts, t, y, held)
-        bad = ~np.all(np.isfinite(tau), axis=1) | (
-            np.max(np.abs(tau), axis=1) > self._options.max_torque
-        )
-        if np.any(bad) and self.status is RunStatus.COMPLETED:
+        limit = self._options.max_torque
+        # the usual case in two whole-array reductions (a row-wise pass costs about ten times
+        # more), the rows only when that finds something
+        fine = math.isfinite(float(tau.sum())) and not np.abs(tau).max(initial=0.0) > limit
+        bad = None if fine else ~np.all(np.isfinite(tau), axis=1) | (np.abs(tau).max(1) > limit)
+        if bad is not None and bad.any() and self.status is RunStatus.COMPLETED:
             i = int(np.argmax(bad))
             self._diverge(f"|tau| exceeded {self._options.max_torque:g} N m at t = {t[i]:.6g} s")
             t, y, tau = t[:i], y[:i], tau[:i]
@@ -332,6 +334,9 @@ class Integrator:
         if t.shape[0] == 0:
             return
         lo, hi = np.asarray(self._plant.q_min), np.asarray(self._plant.q_max)
+        if not ((q > hi) | (q < lo)).any():
+            self._last_q = (float(t[-1]), q[-1].copy())  # no sample outside: no event
+            return
         if self._last_q is not None:
             t = np.concatenate([[self._last_q[0]], t])
             q = np.vstack([self._last_q[1], q])

@@ -215,6 +215,9 @@ def _first_bad_row(states: F64, max_speed: float) -> tuple[int | None, str]:
     """The first row with a non-finite state or ``|dq|`` above ``max_speed``."""
     if states.shape[0] == 0:
         return None, ""
+    # the usual case in two whole-array reductions (a row-wise pass costs about ten times more)
+    if math.isfinite(float(states.sum())) and np.abs(states[:, 6:12]).max() <= max_speed:
+        return None, ""
     finite = np.all(np.isfinite(states), axis=1)
     speed = np.max(np.abs(states[:, 6:12]), axis=1)
     bad = ~finite | (speed > max_speed)
