@@ -24,6 +24,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import InvalidParameterError
+from .transforms import cos_sin
 from .transforms import cross_columns as _cross
 
 __all__ = ["BatchRNEA"]
@@ -112,7 +113,7 @@ class BatchRNEA:
         """
         rows = q.shape[0]
         qt = np.ascontiguousarray(q.T)
-        c, s = np.cos(qt), np.sin(qt)
+        c, s = cos_sin(qt)
         if dq is None and ddq is None:
             return self._gravity_torques(rows, c, s)
         qd = None if dq is None else np.ascontiguousarray(dq.T)

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_joints
 from .params import UR5Params, cached_per_params
-from .transforms import cross_columns
+from .transforms import cos_sin, cross_columns
 
 __all__ = [
     "dh_transforms",
@@ -91,7 +91,7 @@ def frame_axes_unchecked(
     """
     n = q.shape[0]
     th = (q + params.theta_offset).T
-    ct, st = np.cos(th), np.sin(th)
+    ct, st = cos_sin(th)
     ca, sa = np.cos(params.alpha), np.sin(params.alpha)
     z = np.empty((7, 3, n))
     o = np.empty((7, 3, n))
@@ -165,7 +165,7 @@ def _ur_trig(th: NDArray[np.float64], n: int) -> tuple[NDArray[np.float64], NDAr
     t1, t2, t3, t4, t5, t6 = th.T
     t23 = t2 + t3
     ang = np.stack([t1, t2, t23, t23 + t4, t5, t6][:n])
-    return np.cos(ang), np.sin(ang)
+    return cos_sin(ang)
 
 
 def _ur_origin(
