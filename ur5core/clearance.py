@@ -249,8 +249,10 @@ def _interval_bounds(Bi: F64, Bj: F64, dA: F64, motion: PairMotion) -> F64:
     ``dA`` (M, 6) (``sum |dq_j|`` from one to the other): per pair the larger of the reach and
     the local bound (where positive), each the smallest over the interval of the larger of its
     lines from either end (:func:`_two_sided`); the smallest over the pairs."""
-    reach = _two_sided(Bi, Bj, 1.0, 1.0, np.einsum("mk,pk->mp", dA, motion.reach))
-    theta = np.einsum("mk,pk->mp", dA, motion.joints)
+    # the reach lines have slope 1: _two_sided's crossing is (bi + bj - x) / 2 (the same values)
+    x = dA @ motion.reach.T
+    reach = np.maximum(np.maximum(Bi, Bj) - x, (Bi + Bj - x) * 0.5)
+    theta = dA @ motion.joints.T
     grow = np.exp(np.minimum(theta, _THETA))  # exp(x) - 1 <= x exp(theta) for x <= theta
     li, lj = (
         (motion.local + np.maximum(Bi, 0.0)) * grow,

@@ -247,7 +247,10 @@ def test_interval_bounds_are_the_documented_bound(robot, rng) -> None:
             assert value - res - 1e-12 <= got[k] <= value + 1e-12, (names[p], k, got[k], value)
             want[k, p] = got[k]
     assert local_decides > 0.1 * m * n_pairs  # the local bound is exercised, not only the reach
-    np.testing.assert_array_equal(clearance._interval_bounds(Bi, Bj, dA, motion), want.min(axis=1))
+    # all pairs at once: the smallest of the pairs' bounds (the products dA @ reach of a batch
+    # may round in the last bit otherwise than one pair's; the motions are inflated by 1e-9)
+    got_all = clearance._interval_bounds(Bi, Bj, dA, motion)
+    np.testing.assert_allclose(got_all, want.min(axis=1), rtol=0, atol=1e-15)
 
 
 def test_interval_bounds_certify_every_sample_between(robot, rng) -> None:
