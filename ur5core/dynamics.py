@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_joints, flat_joints
 from .errors import NonFiniteError
-from .params import UR5Params
+from .params import UR5Params, cached_per_params
 
 __all__ = ["FRICTION_EPS", "RigidBodyModel", "build_model"]
 
@@ -139,6 +139,10 @@ def build_model(params: UR5Params) -> pin.Model:
     return model
 
 
+#: :func:`build_model` once per parameter object (a run's plant and its controller's model).
+_shared_model = cached_per_params(build_model)
+
+
 def _returns_fresh_arrays() -> bool:
     """Whether this Pinocchio's Python bindings return new arrays (not views of ``data``).
 
@@ -202,7 +206,8 @@ class RigidBodyModel:
 
     def __init__(self, params: UR5Params) -> None:
         self.params = params
-        self.model: pin.Model = build_model(params)
+        # one model per parameter object, shared (Pinocchio's algorithms only read it)
+        self.model: pin.Model = _shared_model(params)
         self.data: pin.Data = self.model.createData()
         #: (6,) g(q), ``q`` trusted: Pinocchio's call bound to this workspace (no Python frame
         #: of its own: the controllers' right-hand sides call it once per evaluation)

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidParameterError
 
-__all__ = ["UR5Params"]
+__all__ = ["UR5Params", "default_params"]
 
 _PI = np.pi
 
@@ -261,6 +261,14 @@ class UR5Params:
 
     def __hash__(self) -> int:
         return hash(tuple(getattr(self, n).tobytes() for n in _SHAPES))
+
+
+@functools.lru_cache(maxsize=1)
+def default_params() -> UR5Params:
+    """``UR5Params()``, one shared instance: what ``UR5()`` and a controller without a model
+    use. Frozen, so sharing is safe, and the hot paths' caches (:func:`cached_per_params`: the
+    Pinocchio model, the layout test) then hit across runs instead of rebuilding per run."""
+    return UR5Params()
 
 
 _V = TypeVar("_V")

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import kinematics
 from .errors import InvalidParameterError
-from .params import UR5Params
+from .params import UR5Params, default_params
 
 if TYPE_CHECKING:
     from .clearance import PathClearance
@@ -33,7 +33,7 @@ class UR5:
     def __init__(self, params: UR5Params | None = None) -> None:
         if params is not None and not isinstance(params, UR5Params):
             raise InvalidParameterError(f"UR5(params) needs a UR5Params, got {params!r}")
-        self.params = UR5Params() if params is None else params
+        self.params = default_params() if params is None else params
 
     def __repr__(self) -> str:
         return f"UR5(masses={self.params.masses.tolist()})"

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from ..batch_rnea import BatchRNEA
 from ..errors import InvalidParameterError
-from ..params import UR5Params
+from ..params import UR5Params, default_params
 from .params import ControllerParams, ParamInfo
 from .targets import CartesianTarget, JointTarget
 
@@ -222,7 +222,7 @@ class Controller(ABC):
                 if isinstance(getattr(params, f.name), float)
             }
         )
-        self.model = UR5Params() if model is None else model
+        self.model = default_params() if model is None else model
         self.dyn = RigidBodyModel(self.model)
         self._pmodel = self.dyn.model
         self._pdata = self._pmodel.createData()

@@ -16,7 +16,7 @@ from ..collision import Environment
 from ..controllers.base import Controller
 from ..errors import InvalidParameterError
 from ..metrics import compute_metrics
-from ..params import UR5Params
+from ..params import UR5Params, default_params
 from ..robot import UR5
 from .contact import contact_check
 from .integrator import Integrator
@@ -26,7 +26,7 @@ from .run import EXTRA_KEYS, Run, RunChunk, RunStatus, join_samples
 __all__ = ["Simulation", "simulate"]
 
 
-_DEFAULT = UR5Params()  # frozen (read-only arrays): one instance to compare every run with
+_DEFAULT = default_params()  # frozen (read-only arrays): one instance to compare every run with
 
 
 def _params_json(p: UR5Params, default: UR5Params) -> Any:
