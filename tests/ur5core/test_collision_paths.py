@@ -442,3 +442,8 @@ def test_a_diverged_runs_contact_check_reads_its_samples_up_to_the_first_nan(rob
     assert smallest == pytest.approx(each.min_distance.min(), abs=1e-3)  # path_clearance's tol
     hits = np.flatnonzero(each.colliding)
     assert [e.t for e in events] == ([t[hits[0]]] if hits.size else [])
+    # a run with no finite sample (NaN from the start) or none at all has nothing to check
+    for rows in (q[8:], q[:0]):
+        n = rows.shape[0]
+        empty = {"t": t[:n], "q": rows, "qd": np.tile(QD, (n, 1))}
+        assert contact_check(robot.params, empty, BOX_ENV) == ([], None)

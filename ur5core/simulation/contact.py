@@ -69,10 +69,15 @@ def contact_check(
     the final set-point when it collides itself (or None).
     """
     t, q = arrays["t"], arrays["q"]
-    ok = np.all(np.isfinite(q), axis=1)
-    if not ok.any():
+    if not q.shape[0]:
         return [], None
-    n = int(np.argmin(ok)) if not ok.all() else ok.size  # a diverged run: up to its first NaN
+    if np.isfinite(q).all():  # the usual case, without a row-wise pass
+        n = q.shape[0]
+    else:
+        ok = np.all(np.isfinite(q), axis=1)
+        if not ok.any():
+            return [], None
+        n = int(np.argmin(ok))  # a diverged run: up to its first NaN
     clear = path_clearance(plant, q[:n], environment, t=t[:n], max_checks=MAX_CHECKS)
     events = []
     if clear.first_contact is not None and clear.t_contact is not None:
