@@ -290,6 +290,7 @@ class _Walk:
         self.F, self.frow = np.empty((0, 0)), np.full(n, -1, dtype=np.intp)
         self.done = np.zeros(n, dtype=bool)
         self.floor_known = np.zeros(n, dtype=bool)
+        self._mark = np.zeros(n, dtype=bool)  # scratch: the walk's samples of a round
         self._order = np.full(n, np.inf)  # when each sample was checked
         self._where: dict[int, tuple[Any, int]] = {}  # index -> (Collision, row)
 
@@ -407,7 +408,11 @@ class _Walk:
             full = (i[todo] + j[todo]) // 2
             fi, fj = fi[ftodo], fj[ftodo]
             floor_only = np.unique(fi[:, None] + (fj - fi)[:, None] * quarters // _SPLIT)
-            floor_only = np.setdiff1d(floor_only[~self.floor_known[floor_only]], full)
+            floor_only = floor_only[~self.floor_known[floor_only]]
+            if full.size and floor_only.size:  # not those checked in full (setdiff1d sorts)
+                self._mark[full] = True
+                floor_only = floor_only[~self._mark[floor_only]]
+                self._mark[full] = False
             if not full.size and not floor_only.size:
                 full = np.unique(np.array(pin, dtype=np.intp))
                 if not full.size:
