@@ -279,3 +279,17 @@ def test_per_params_cache_tells_objects_apart() -> None:
         assert has_ur_layout(p) is ur, k
         assert has_ur_layout(p) is ur, k  # the cached answer
         del p
+
+
+def test_the_default_parameters_are_one_shared_instance() -> None:
+    """``UR5()`` and a controller without a model share ``default_params()``: equal to a fresh
+    ``UR5Params()``, frozen, and the same object (the per-object caches then hit)."""
+    from ur5core import controllers
+    from ur5core.params import default_params
+
+    shared = default_params()
+    assert shared == UR5Params() and shared is default_params()
+    assert ur5core.UR5().params is shared and controllers.make("pd").model is shared
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        shared.masses = np.ones(6)  # type: ignore[misc]
+    assert not shared.masses.flags.writeable

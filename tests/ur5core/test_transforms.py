@@ -13,6 +13,8 @@ from scipy.spatial.transform import Rotation
 
 from ur5core.errors import InvalidParameterError, NonFiniteError, ShapeError, UR5Error
 from ur5core.transforms import (
+    COS_SIN_MIN,
+    cos_sin,
     cross_columns,
     pose_from_position_quaternion,
     quaternion_wxyz,
@@ -223,3 +225,27 @@ def test_cross_columns_is_numpys_cross_over_the_component_axis(rng) -> None:
     np.testing.assert_allclose(cross_columns(a, b), np.cross(a, b, axis=-2), atol=1e-15)
     c = rng.normal(size=(3, 1))  # a constant column broadcasts over the rows
     np.testing.assert_allclose(cross_columns(c, b), np.cross(c, b, axis=-2), atol=1e-15)
+
+
+def test_cos_sin_is_numpys_cos_and_sin(rng) -> None:
+    """The half-angle form against ``np.cos`` and ``np.sin`` (libm) on joint angles, wide
+    angles, the quadrant points and multiples of pi, in a batch and below the batch size."""
+    x = np.concatenate([
+        rng.uniform(-2 * np.pi, 2 * np.pi, 20_000), rng.uniform(-1e3, 1e3, 2_000),
+        np.arange(-8, 9) * (np.pi / 2), [0.0, -0.0, 1e-300, -5e-324, 1e-8, np.pi - 1e-12],
+    ])  # fmt: skip
+    c, s = cos_sin(x)
+    assert np.abs(c - np.cos(x)).max() <= 2.3e-16 and np.abs(s - np.sin(x)).max() <= 2.3e-16
+    assert np.abs(c * c + s * s - 1.0).max() <= 1e-15
+    c0, s0 = cos_sin(np.zeros(COS_SIN_MIN))
+    assert np.all(c0 == 1.0) and np.all(s0 == 0.0)  # exactly: q = 0 stays a singular pose
+    _, s_pi = cos_sin(np.full(COS_SIN_MIN, np.pi))
+    assert np.all(s_pi == np.sin(np.pi))
+    few = x[: COS_SIN_MIN - 1]  # a few values: numpy's own functions
+    c_few, s_few = cos_sin(few)
+    assert np.array_equal(c_few, np.cos(few)) and np.array_equal(s_few, np.sin(few))
+    grid = rng.uniform(-np.pi, np.pi, (6, 50))  # any shape
+    want = np.stack([np.cos(grid), np.sin(grid)])
+    np.testing.assert_allclose(np.stack(cos_sin(grid)), want, rtol=0, atol=2.3e-16)
+    with np.errstate(invalid="ignore"):  # as np.cos(inf), which warns too
+        assert np.all(np.isnan(cos_sin(np.array([np.nan, np.inf] * COS_SIN_MIN))[0]))
