@@ -103,8 +103,8 @@ def main() -> None:
     for name, r in (("wall/loop", ratios), ("cpu/loop", cpu_ratios)):
         worst = max(r, key=lambda k: r[k])
         print(
-            f"{name}: median {statistics.median(r.values()):.0f} (target <= 10), max "
-            f"{r[worst]:.0f} ({worst}; target <= 20)"
+            f"{name}: median {statistics.median(r.values()):.1f} (target <= 10), max "
+            f"{r[worst]:.1f} ({worst}; target <= 20)"
         )
     print(f"slowest 10 s (or longer) scenario: {worst_10s:.0f}x faster than real time "
           f"(target >= 50x: {'met' if worst_10s >= 50 else 'NOT met'})")  # fmt: skip

@@ -8,9 +8,10 @@ The embedded workers are spawned without Dask's default ``MALLOC_TRIM_THRESHOLD_
 (``distributed.nanny.pre-spawn-environ``). Setting it fixes glibc's mmap threshold at 128 KiB, so
 every output-grid array of a member (10,001 x 6 float64 is 480 KB) is mapped and unmapped
 again, page by page: a 4.1.2 member cost 65 ms of CPU with it against 45 ms without (one
-process, best of 20). The image's ``dask worker`` processes get the same from
-``docker/dask.yaml`` (installed as ``/etc/dask/ur5studio.yaml``); a cluster of your own can
-use that file (docs/studies.md).
+process, best of 20). ``ur5core`` replaces it anyway when a worker imports it
+(``ur5core._heap``), unless ``UR5_KEEP_HEAP=0``; for those workers the image's ``dask worker``
+processes get the same from ``docker/dask.yaml`` (installed as ``/etc/dask/ur5studio.yaml``),
+and a cluster of your own can use that file (docs/simulation.md).
 """
 
 from __future__ import annotations
