@@ -1,8 +1,8 @@
 """glibc's heap kept between a run's stages (applied once, when ``ur5core`` is imported).
 
 A run allocates and frees arrays of hundreds of kilobytes to a few megabytes many times
-over: the output grid's states and torques, the law on the grid (``io_fbl``'s 5,001 Jacobians
-are 1.4 MB), the batched RNEA, the contact check. With glibc's default, dynamic thresholds
+over: the output grid's states and torques, the law on the grid (``io_fbl``'s 5,001 inverse
+Jacobians are 1.4 MB), the batched RNEA, the contact check. With glibc's default, dynamic thresholds
 the heap's free top is returned to the system as soon as it exceeds twice the largest block
 mapped so far, so the next stage faults its pages in again: about 2,500 minor page faults
 a run on the report's scenarios, 3 - 5 ms of a 15 - 25 ms run on a virtual machine

@@ -383,9 +383,9 @@ def ur_jacobian_inverse_unchecked(
     ``[a z_4 z_5] (s, dq_4, dq_5) = w - z_0 dq_0`` the wrist (``a . (z_4 x z_5)``), and the
     part of ``v_c`` normal to ``a``, ``a x sum (c - o_i) dq_i``, with ``s`` the elbow: a 2 x 2
     system in the plane normal to ``a`` (``a . ((o_1 - o_2) x (o_1 - o_3))``). Each row of
-    ``J^-1`` is a few cross products (about 60 numpy operations on rows of N values, a
-    quarter of LAPACK's batched inverse at N = 5001). A singular sample's rows are not
-    finite (divisions by zero, without warnings).
+    ``J^-1`` is a few cross products (about 60 numpy operations on rows of N values: 0.35 ms
+    at N = 5001, a seventh of LAPACK's batched inverse). At a singular sample the divisions
+    are by zero or nearly so: its rows are huge or not finite (without warnings).
     """
     n = z.shape[2]
     z0, a, z4, z5 = z[0], z[1], z[4], z[5]

@@ -31,6 +31,7 @@ from ._validation import as_array
 from .errors import InvalidParameterError, ShapeError
 
 __all__ = [
+    "COS_SIN_MIN",
     "QUATERNION_MIN_NORM",
     "ROTATION_TOL",
     "cos_sin",
