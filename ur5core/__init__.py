@@ -18,7 +18,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from ._heap import keep_heap
+from . import _heap
 from .errors import (
     InvalidParameterError,
     NonFiniteError,
@@ -31,7 +31,7 @@ from .robot import UR5
 
 __version__ = "0.1.0"
 
-keep_heap()
+_heap.keep_heap()
 
 # Heavier submodules load on first use, so `import ur5core` stays cheap. The simulator
 # is the package `simulation/` (no submodule is named `simulate`), so that the function

@@ -9,11 +9,13 @@ a run on the report's scenarios, 3 - 5 ms of a 15 - 25 ms run on a virtual machi
 (``docs/performance.md``, "The heap between a run's stages").
 
 Here blocks below :data:`MMAP_THRESHOLD` come from the heap and up to :data:`TRIM_THRESHOLD`
-of its free top is kept: a process holds at most that much more memory than it uses. This
-replaces ``MALLOC_TRIM_THRESHOLD_`` and ``MALLOC_MMAP_THRESHOLD_`` from the environment (Dask's
-nanny starts its workers with a trim threshold of 64 KiB, the worst case here); the
-environment variable ``UR5_KEEP_HEAP=0`` leaves the allocator as it is. Other C libraries
-(musl, macOS, Windows) are left alone.
+of free space at the top of each malloc arena is kept (glibc gives a thread of its own an arena
+of its own: a server's or a Dask worker's threads may each keep that much; free space below
+the top of a heap stays with the process either way). This is process-wide and replaces
+``MALLOC_TRIM_THRESHOLD_`` and ``MALLOC_MMAP_THRESHOLD_`` from the environment (Dask's nanny
+starts its workers with a trim threshold of 64 KiB, the worst case here); the environment
+variable ``UR5_KEEP_HEAP`` set to ``0`` (or ``false``, ``no``, ``off``) leaves the allocator as
+it is. Other C libraries (musl, macOS, Windows) are left alone.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's malloc.h
 
 
 def keep_heap() -> bool:
-    """Set glibc's mmap and trim thresholds (module docstring); whether they were set."""
-    if os.environ.get("UR5_KEEP_HEAP", "1") == "0":
+    """Set glibc's mmap and trim thresholds (module docstring); whether both were set (if
+    glibc refused the second, the first stays set)."""
+    if os.environ.get("UR5_KEEP_HEAP", "1").strip().lower() in {"0", "false", "no", "off"}:
         return False
     if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
         return False

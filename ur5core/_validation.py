@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidParameterError, NonFiniteError, ShapeError
+
+
+def all_finite(a: NDArray[np.float64]) -> bool:
+    """Whether every entry of ``a`` is finite, at the cost of one sum when they are (a sum of
+    finite values is finite unless it overflows: then the entry-wise test). The sum of huge
+    values may warn of an overflow: the simulator's callers run under ``np.errstate``."""
+    return math.isfinite(float(a.sum())) or bool(np.isfinite(a).all())
 
 
 def as_array(

@@ -201,7 +201,9 @@ class RigidBodyModel:
     broadcasts over leading axes: ``q``, ``dq``, ``ddq``, ``tau`` are (..., 6) [rad, rad/s,
     rad/s^2, N m]. A single (6,) float64 configuration takes a fast path.
 
-    Not thread-safe: ``data`` is one shared workspace (make one model per thread).
+    Not thread-safe: ``data`` is one shared workspace (make one model per thread). ``model``,
+    the Pinocchio model, is shared by every RigidBodyModel of the same parameter object: read
+    it, never change it (copy it with ``pin.Model(model)`` to change one).
     """
 
     def __init__(self, params: UR5Params) -> None:

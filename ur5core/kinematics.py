@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_joints
 from .params import UR5Params, cached_per_params
-from .transforms import cos_sin, cross_columns
+from .transforms import cos_sin, cross_columns, dot_columns
 
 __all__ = [
     "dh_transforms",
@@ -362,12 +362,6 @@ def position_jacobian_unchecked(
     return F[6, :3, 3], jacobian_of_frames(F)
 
 
-def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a . b`` over axis 0 of (3, N) arrays (or (3, 1))."""
-    out: NDArray[np.float64] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-    return out
-
-
 def ur_jacobian_inverse_unchecked(
     z: NDArray[np.float64], o: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -380,9 +374,9 @@ def ur_jacobian_inverse_unchecked(
     ``v_c = v + w x (c - p) = sum_{i<4} z_i x (c - o_i) dq_i`` and
     ``w = z_0 dq_0 + a s + z_4 dq_4 + z_5 dq_5`` with ``s = dq_1 + dq_2 + dq_3``. Then
     ``a . v_c`` gives ``dq_0`` (shoulder: ``a . (z_0 x (c - o_0))``), the 3 x 3 system
-    ``[a z_4 z_5] (s, dq_4, dq_5) = w - z_0 dq_0`` the wrist (``a . (z_4 x z_5)``), and the
-    part of ``v_c`` normal to ``a``, ``a x sum (c - o_i) dq_i``, with ``s`` the elbow: a 2 x 2
-    system in the plane normal to ``a`` (``a . ((o_1 - o_2) x (o_1 - o_3))``). Each row of
+    ``[a z_4 z_5] (s, dq_4, dq_5) = w - z_0 dq_0`` the wrist (``a . (z_4 x z_5)``), and
+    ``v_c - (z_0 x (c - o_0)) dq_0 = a x sum_{i=1..3} (c - o_i) dq_i`` with ``s`` the elbow: a
+    2 x 2 system in the plane normal to ``a`` (``a . ((o_1 - o_2) x (o_1 - o_3))``). Each row of
     ``J^-1`` is a few cross products (about 60 numpy operations on rows of N values: 0.35 ms
     at N = 5001, a seventh of LAPACK's batched inverse). At a singular sample the divisions
     are by zero or nearly so: its rows are huge or not finite (without warnings).
@@ -396,30 +390,31 @@ def ur_jacobian_inverse_unchecked(
         # A row (r_v, r_w) of J^-1 is the functional r_v . v + r_w . w; v_c . y is
         # v . y + w . (delta x y).
         m0 = cross_columns(z0, c - o[0])
-        den0 = 1.0 / _dot(a, m0)
+        den0 = 1.0 / dot_columns(a, m0)
         row0 = inv[0]
         row0[:3] = a * den0
         row0[3:] = cross_columns(delta, row0[:3])
         # the wrist, by Cramer's rule: s, dq_4, dq_5 from w - z_0 dq_0
         n45, n5a, na4 = cross_columns(z4, z5), cross_columns(z5, a), cross_columns(a, z4)
-        det_w = 1.0 / _dot(a, n45)
+        det_w = 1.0 / dot_columns(a, n45)
         S = np.empty((6, n))
         for k, normal in ((None, n45), (4, n5a), (5, na4)):
             row = S if k is None else inv[k]
-            np.multiply(row0, -_dot(z0, normal) * det_w, out=row)
+            np.multiply(row0, -dot_columns(z0, normal) * det_w, out=row)
             row[3:] += normal * det_w
-        # the elbow: x_2 (o_1 - o_2) + x_3 (o_1 - o_3) = g, normal to a, with
-        # g = (v_c - m0 dq_0) x a - (c - o_1) s
+        # the elbow: x_2 (o_1 - o_2) + x_3 (o_1 - o_3) equals, in the plane normal to a,
+        # g = (v_c - m0 dq_0) x a - (c - o_1) s (Cramer's rule with f x a and a x e, both
+        # normal to a, drops g's part along a)
         e, f, d1 = o[1] - o[2], o[1] - o[3], c - o[1]
-        den = 1.0 / _dot(a, cross_columns(e, f))
+        den = 1.0 / dot_columns(a, cross_columns(e, f))
         for k, (x, y) in ((2, (f, a)), (3, (a, e))):
             side = cross_columns(x, y) * den
             u = cross_columns(a, side)
             row = inv[k]
-            np.multiply(row0, -_dot(m0, u), out=row)
+            np.multiply(row0, -dot_columns(m0, u), out=row)
             row[:3] += u
             row[3:] += cross_columns(delta, u)
-            row -= _dot(d1, side) * S
+            row -= dot_columns(d1, side) * S
         np.subtract(S, inv[2], out=inv[1])
         inv[1] -= inv[3]
     return inv

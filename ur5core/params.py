@@ -100,7 +100,9 @@ def _frozen(x: ArrayLike, name: str, shape: tuple[int, ...]) -> NDArray[np.float
     if not np.all(np.isfinite(a)):
         raise InvalidParameterError(f"UR5Params.{name} must be finite")
     a.setflags(write=False)
-    return a
+    view = a.view()  # a view of a read-only base cannot be made writeable again: the shared
+    view.setflags(write=False)  # default_params() stays what every run compares with
+    return view
 
 
 def _shift_inertia(inertia: NDArray, mass: float, r: NDArray) -> NDArray:

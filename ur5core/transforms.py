@@ -36,6 +36,7 @@ __all__ = [
     "ROTATION_TOL",
     "cos_sin",
     "cross_columns",
+    "dot_columns",
     "pose_from_position_quaternion",
     "quaternion_wxyz",
     "rotation_log_unchecked",
@@ -194,8 +195,12 @@ def cos_sin(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.flo
     555 us for ``np.cos`` and ``np.sin`` (the batched kinematics, RNEA and flange positions of
     the output grid). Within 2.3e-16 (absolute) of ``np.cos`` and ``np.sin``, about the
     rounding of the angle itself; ``x = 0`` gives ``(1, 0)`` exactly and ``x = pi`` gives
-    ``np.sin(pi)``. (``|tan(x / 2)|`` stays below about 1e19 for every double ``x``: ``t^2``
-    does not overflow.) Fewer than :data:`COS_SIN_MIN` values take ``np.cos`` and ``np.sin``.
+    ``np.sin(pi)``. The accuracy is absolute, not relative: near ``cos x = 0`` the cosine is
+    within 2.3e-16 but not to its last digit (``x = pi / 2`` gives 1.1e-16 where ``np.cos``
+    gives 6.1e-17), which is what kinematics and dynamics need. (``|tan(x / 2)|`` stays below
+    about 1e19 for every double ``x``: ``t^2`` does not overflow.) Fewer than
+    :data:`COS_SIN_MIN` values take ``np.cos`` and ``np.sin``, so a batch and its rows one by
+    one may differ in the last bit.
     """
     if x.size < COS_SIN_MIN:
         return np.cos(x), np.sin(x)
@@ -214,4 +219,13 @@ def cross_columns(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.
     out[..., 0, :] = a1 * b2 - a2 * b1
     out[..., 1, :] = a2 * b0 - a0 * b2
     out[..., 2, :] = a0 * b1 - a1 * b0
+    return out
+
+
+def dot_columns(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a . b`` over axis -2 of (..., 3, N) arrays (the layout of :func:`cross_columns`); ``a``
+    or ``b`` may broadcast."""
+    out: NDArray[np.float64] = (
+        a[..., 0, :] * b[..., 0, :] + a[..., 1, :] * b[..., 1, :] + a[..., 2, :] * b[..., 2, :]
+    )
     return out

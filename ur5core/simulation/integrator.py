@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import BDF, LSODA, Radau
 
+from .._validation import all_finite
 from ..controllers.base import CartesianTarget, Controller, JointTarget
 from ..params import UR5Params
 from .closed_loop import ClosedLoop
@@ -297,7 +298,7 @@ class Integrator:
             self._diverge(f"the solver failed at t = {solver.t:.6g} s: {message}")
             return False
         y = solver.y
-        finite = math.isfinite(float(y.sum())) or bool(np.isfinite(y).all())
+        finite = all_finite(y)
         speed = float(np.abs(y[6:12]).max()) if finite else math.nan
         if not finite or speed > self._options.max_speed:
             self._diverge(
@@ -317,7 +318,7 @@ class Integrator:
         limit = self._options.max_torque
         # the usual case in two whole-array reductions (a row-wise pass costs about ten times
         # more), the rows only when that finds something
-        fine = math.isfinite(float(tau.sum())) and not np.abs(tau).max(initial=0.0) > limit
+        fine = all_finite(tau) and not np.abs(tau).max(initial=0.0) > limit
         bad = None if fine else ~np.all(np.isfinite(tau), axis=1) | (np.abs(tau).max(1) > limit)
         if bad is not None and bad.any() and self.status is RunStatus.COMPLETED:
             i = int(np.argmax(bad))

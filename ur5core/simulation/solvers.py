@@ -19,7 +19,6 @@ public path (the tests compare the two).
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -30,6 +29,8 @@ from scipy.integrate import BDF, LSODA
 from scipy.linalg import LinAlgWarning
 from scipy.linalg.lapack import dgetrf, dgetrs
 
+from .._validation import all_finite
+
 __all__ = ["dense_states", "make_solver"]
 
 F64 = NDArray[np.float64]
@@ -37,7 +38,7 @@ F64 = NDArray[np.float64]
 
 def _check_finite(a: F64) -> None:
     """``asarray_chkfinite``'s check, at the cost of one sum when every entry is finite."""
-    if not math.isfinite(float(a.sum())) and not np.isfinite(a).all():
+    if not all_finite(a):
         raise ValueError("array must not contain infs or NaNs")
 
 

@@ -35,6 +35,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import ODEintWarning, odeint
 
+from .._validation import all_finite
+
 try:  # the compiled routine behind odeint, without its warning on a failed call
     from scipy.integrate._odepack import odeint as _odeint_c
 except ImportError:  # pragma: no cover - a scipy without it takes the public path
@@ -216,7 +218,7 @@ def _first_bad_row(states: F64, max_speed: float) -> tuple[int | None, str]:
     if states.shape[0] == 0:
         return None, ""
     # the usual case in two whole-array reductions (a row-wise pass costs about ten times more)
-    if math.isfinite(float(states.sum())) and np.abs(states[:, 6:12]).max() <= max_speed:
+    if all_finite(states) and np.abs(states[:, 6:12]).max() <= max_speed:
         return None, ""
     finite = np.all(np.isfinite(states), axis=1)
     speed = np.max(np.abs(states[:, 6:12]), axis=1)
