@@ -130,8 +130,9 @@ def test_a_member_out_of_bounds_fails_alone(client: TestClient) -> None:
 
 
 def test_cancel_and_the_queue_limit(client: TestClient) -> None:
-    # 200 members of 4 s (a few seconds of the cluster at any speed; one batch, 13 members,
-    # a fraction of a second): the first study is still running when it is cancelled
+    # 200 members of 4 s (about a second of two workers here, many times the few requests
+    # below; one batch, 13 members, a fraction of that): the first study is still running
+    # when it is cancelled
     long = {
         "base": {**BASE, "duration": 4.0},
         "grid": {"params.kp": [100.0 + i for i in range(200)]},

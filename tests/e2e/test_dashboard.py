@@ -26,10 +26,9 @@ from .conftest import screenshot as save_screenshot
 pytestmark = pytest.mark.e2e
 
 # A run that takes a few seconds of wall time, so that it can be watched while it computes:
-# ILC learning every 50 ms (a restart of the stiff integrator at each update), 120 streamed
-# chunks, 3-6 s here. The defaults finish 10 s of simulated time in about 0.1 s.
-# About 2.5 s of simulation on the development machine (1,200 ILC periods of 50 ms,
-# streamed in 0.1 s chunks): long enough for the page to be seen drawing it more than once.
+# ILC learning every 50 ms (a restart of the stiff integrator at each of its 1,200 updates),
+# 400 streamed chunks of 0.15 s, about 2.5 - 3 s on the development machine. The defaults
+# finish 10 s of simulated time in about 0.02 s.
 LIVE_RUN = {"controller": "ilc_gravity", "duration": 60.0, "output_rate": 20.0}
 LIVE_PARAMS = {"kp": "400", "gamma": "0.01", "period": "0.05"}
 SHORT = {"duration": 2.0, "output_rate": 50.0}

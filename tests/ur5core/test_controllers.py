@@ -18,6 +18,7 @@ import ur5core
 from ur5core import controllers as C
 from ur5core import kinematics
 from ur5core.params import UR5Params
+from ur5core.transforms import COS_SIN_MIN
 
 from .helpers import gravity_gradient_norm_fd
 
@@ -142,13 +143,15 @@ def test_batched_torque_equals_hot_path(cid: str, rng: np.random.Generator) -> N
     c = C.make(cid)
     q0, *_ = _state(rng, c)
     c.reset(q0, np.zeros(6))
-    states = [_state(rng, c) for _ in range(5)]
-    t = np.array([0.3, 1.1, 2.5, 4.9, 6.0])
+    # 12 rows: 72 angles, enough for the batch's half-angle cos_sin (COS_SIN_MIN)
+    states = [_state(rng, c) for _ in range(12)]
+    t = np.array([0.3, 1.1, 2.5, 4.9, 6.0, 0.0, 0.7, 1.9, 3.3, 4.1, 5.5, 7.2])
     Q = np.array([s[1] for s in states])
+    assert Q.size >= COS_SIN_MIN
     dQ = np.array([s[2] for s in states])
-    Z = np.array([s[3] for s in states]).reshape(5, c.n_states)
+    Z = np.array([s[3] for s in states]).reshape(12, c.n_states)
     batch = c.torque(t, Q, dQ, Z)
-    single = np.array([c.torque(float(t[k]), Q[k], dQ[k], Z[k]) for k in range(5)])
+    single = np.array([c.torque(float(t[k]), Q[k], dQ[k], Z[k]) for k in range(12)])
     # The Cartesian batch uses ur5core's numpy kinematics, the hot path Pinocchio's frames.
     np.testing.assert_allclose(batch, single, rtol=1e-10, atol=1e-9)
 

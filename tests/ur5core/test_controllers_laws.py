@@ -39,6 +39,7 @@ from ur5core.errors import (
 )
 from ur5core.params import UR5Params
 from ur5core.trajectory import JointInterpolation
+from ur5core.transforms import COS_SIN_MIN
 
 from .helpers import gravity_gradient_norm_fd, io_fbl_reference
 
@@ -843,10 +844,11 @@ def test_io_fbl_grid_equals_its_reference(table: str) -> None:
     c.reset(q0, np.zeros(6))
     p_d, R_d = np.asarray(c.params.p_d, dtype=float), robot.fk(q0)[:3, :3]
     rng = np.random.default_rng(3)
-    Q = q0 + rng.uniform(-0.3, 0.3, (6, 6))
-    dQ = rng.uniform(-0.5, 0.5, (6, 6))
-    U = c.torque(np.zeros(6), Q, dQ, np.zeros((6, 0)))
-    for k in range(6):
+    Q = q0 + rng.uniform(-0.3, 0.3, (16, 6))
+    assert Q.size >= COS_SIN_MIN  # the grid's trig by the half-angle form, as on a real grid
+    dQ = rng.uniform(-0.5, 0.5, (16, 6))
+    U = c.torque(np.zeros(16), Q, dQ, np.zeros((16, 0)))
+    for k in range(16):
         want = io_fbl_reference(robot, Q[k], dQ[k], p_d, R_d, c.params.kp, c.params.kd,
                                 c.params.damping, c.params.singular_threshold)  # fmt: skip
         np.testing.assert_allclose(U[k], want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))

@@ -248,4 +248,5 @@ def test_cos_sin_is_numpys_cos_and_sin(rng) -> None:
     want = np.stack([np.cos(grid), np.sin(grid)])
     np.testing.assert_allclose(np.stack(cos_sin(grid)), want, rtol=0, atol=2.3e-16)
     with np.errstate(invalid="ignore"):  # as np.cos(inf), which warns too
-        assert np.all(np.isnan(cos_sin(np.array([np.nan, np.inf] * COS_SIN_MIN))[0]))
+        bad = cos_sin(np.array([np.nan, np.inf, -np.inf] * COS_SIN_MIN))
+    assert np.all(np.isnan(bad[0])) and np.all(np.isnan(bad[1]))
