@@ -293,3 +293,5 @@ def test_the_default_parameters_are_one_shared_instance() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         shared.masses = np.ones(6)  # type: ignore[misc]
     assert not shared.masses.flags.writeable
+    with pytest.raises(ValueError, match="WRITEABLE"):  # and cannot be made writeable again
+        shared.masses.setflags(write=True)
