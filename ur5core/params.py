@@ -256,6 +256,11 @@ class UR5Params:
         """Inverse of :meth:`to_dict`; missing fields take their defaults."""
         return cls().replace(**values)
 
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
+        # pickled by its values and rebuilt by the constructor: validated and read-only again
+        # (a dataclass's default pickling would restore writeable arrays)
+        return (_from_values, (self.to_dict(),))
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, UR5Params):
             return NotImplemented
@@ -263,6 +268,11 @@ class UR5Params:
 
     def __hash__(self) -> int:
         return hash(tuple(getattr(self, n).tobytes() for n in _SHAPES))
+
+
+def _from_values(values: dict[str, Any]) -> UR5Params:
+    """:meth:`UR5Params.__reduce__`'s constructor: every field given."""
+    return UR5Params(**values)
 
 
 @functools.lru_cache(maxsize=1)

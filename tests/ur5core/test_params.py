@@ -295,3 +295,21 @@ def test_the_default_parameters_are_one_shared_instance() -> None:
     assert not shared.masses.flags.writeable
     with pytest.raises(ValueError, match="WRITEABLE"):  # and cannot be made writeable again
         shared.masses.setflags(write=True)
+
+
+def test_pickled_parameters_come_back_validated_and_read_only() -> None:
+    """A pickle round trip (Dask, multiprocessing, copy) gives the same values to the bit,
+    through the constructor: read-only arrays, and a bad pickled value is refused."""
+    import copy
+    import pickle
+
+    p = UR5Params().with_payload(1.7).replace(armature=np.linspace(0.1, 0.6, 6))
+    for q in (pickle.loads(pickle.dumps(p)), copy.deepcopy(p)):
+        assert q == p and q is not p
+        for name in ("a", "masses", "inertias", "armature"):
+            got, want = getattr(q, name), getattr(p, name)
+            assert got.tobytes() == want.tobytes() and not got.flags.writeable
+    reduced = p.__reduce__()
+    values = dict(reduced[1][0], masses=[-1.0] * 6)
+    with pytest.raises(ur5core.UR5Error):
+        reduced[0](values)
