@@ -72,14 +72,14 @@ def capsule_box_bounds(p: F64, q: F64, radius: F64, half: F64) -> F64:
     return np.where(outside > 0.0, np.maximum(outside - r, inside), inside)
 
 
-def floor_distances(frames: F64, vertices: F64, floor_z: float) -> F64:
-    """Exact hull / floor distances (N, 6) of links 1..6 [m].
+def floor_distances(frames: F64, vertices: F64) -> F64:
+    """The heights (N, 6) [m] of the lowest hull points of links 1..6: their exact distances to
+    a floor at z = 0 (callers subtract the floor's height).
 
     Args:
         frames: (N, 7, 4, 4) link poses (:func:`ur5core.kinematics.frames_unchecked`).
         vertices: (6, 3, M) hull vertices of links 1..6 in their frames, padded to M columns
             by repeating a vertex (which changes no minimum): :func:`padded`.
-        floor_z: the plane's height [m].
 
     One stacked product (the rotations' z rows by the vertices) per chunk of configurations
     (its (chunk, 6, M) heights stay in cache: faster than one product per link, timed).
@@ -89,7 +89,7 @@ def floor_distances(frames: F64, vertices: F64, floor_z: float) -> F64:
     for n0 in range(0, N, _CHUNK):
         z_rows = frames[n0 : n0 + _CHUNK, 1:, 2:3, :3]  # (n, 6, 1, 3)
         out[n0 : n0 + _CHUNK] = (z_rows @ vertices)[:, :, 0, :].min(axis=-1)
-    out += frames[:, 1:, 2, 3] - floor_z
+    out += frames[:, 1:, 2, 3]
     return out
 
 

@@ -214,7 +214,7 @@ class Checker:
         values = np.empty((N, len(self.pair_names)))
         i, j = self.pair_i, self.pair_j
         values[:, :L] = segment_distances(a[:, i], b[:, i], a[:, j], b[:, j]) - self.r_pair
-        lowest = floor_distances(F, self.vertices, 0.0)  # (N, 6) lowest z of links 1..6
+        lowest = floor_distances(F, self.vertices)  # (N, 6) lowest z of links 1..6
         if nf:
             values[:, L : L + nf] = lowest - self.floor_z
         # The base lies below z = base_top: a link whose lowest point is above is at least

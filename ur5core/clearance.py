@@ -279,6 +279,7 @@ class _Walk:
         self, params: UR5Params, Q: F64, environment: Environment | None, margin: float
     ) -> None:
         self.params, self.Q, self.environment, self.margin = params, Q, environment, margin
+        self.floor_z = (environment or Environment()).floor_z
         n = Q.shape[0]
         self.A = np.zeros((n, 6))  # cumulative |dq_j| along the path
         np.cumsum(np.abs(np.diff(Q, axis=0)), axis=0, out=self.A[1:])
@@ -325,10 +326,10 @@ class _Walk:
     def check_floor(self, idx: NDArray[np.intp]) -> None:
         """The floor distances of the samples ``idx`` alone, exactly as ``collision`` has them
         (the lowest vertex of each hull)."""
-        floor_z = (self.environment or Environment()).floor_z
+        floor_z = self.floor_z
         assert floor_z is not None
         frames = frames_unchecked(self.params, self.Q[idx])
-        self._floor(idx, floor_distances(frames, floor_hull_vertices(), 0.0) - floor_z)
+        self._floor(idx, floor_distances(frames, floor_hull_vertices()) - floor_z)
 
     def _floor(self, idx: NDArray[np.intp], values: F64) -> None:
         self.frow[idx] = len(self.F) + np.arange(idx.size)

@@ -220,6 +220,8 @@ class RigidBodyModel:
         self._coulomb = np.array(params.friction_coulomb, dtype=np.float64)
         self._has_friction = bool(np.any(self._viscous) or np.any(self._coulomb))
         self._flange_id = self.model.getFrameId("flange")
+        if not self._has_friction:  # the simulator's right-hand side: the bound call itself
+            self.aba_unchecked = functools.partial(_aba, self.model, self.data)  # type: ignore[method-assign]
 
     def __repr__(self) -> str:
         return f"RigidBodyModel(masses={self.params.masses.tolist()})"

@@ -54,6 +54,7 @@ __all__ = [
 ]
 
 F64 = NDArray[np.float64]
+_EYE6 = np.eye(6)
 Family = Literal["regulation", "tracking", "cartesian"]
 ReferenceKind = Literal["joint_setpoint", "joint_trajectory", "cartesian_point"]
 
@@ -228,6 +229,7 @@ class Controller(ABC):
         self._pdata = self._pmodel.createData()
         self.target: JointTarget | CartesianTarget | None = None
         self._batch_rnea: BatchRNEA | None = None
+        self._pd_blocks: tuple[F64, F64, F64] | None = None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params})"
@@ -307,6 +309,22 @@ class Controller(ABC):
     def _gravity_gradient(self, q: F64) -> F64:
         """(6, 6) dg/dq of the controller's model at one configuration."""
         return pin.computeGeneralizedGravityDerivatives(self._pmodel, self._pdata, q).copy()
+
+    def _pd_gain(self) -> float:
+        """The law's proportional gain on the joint error (``Kp``; the ILC's ``gamma Kp``)."""
+        return float(self.params.kp)
+
+    def _pd_jacobian(self) -> tuple[F64, F64, F64]:
+        """``(-kp I, -Kd I, (6, 0) zeros)``, the constant partials of a joint-space PD law with
+        the proportional gain ``kp = _pd_gain()``; computed once (the parameters are frozen)
+        and read-only."""
+        blocks = self._pd_blocks
+        if blocks is None:
+            blocks = (-self._pd_gain() * _EYE6, -self.params.kd * _EYE6, np.zeros((6, 0)))
+            for b in blocks:
+                b.setflags(write=False)
+            self._pd_blocks = blocks
+        return blocks
 
     def _rnea(self, q: F64, dq: F64, ddq: F64) -> F64:
         if q.ndim == 1:

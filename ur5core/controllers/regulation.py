@@ -116,23 +116,6 @@ class Regulation(Controller):
     family: ClassVar[Family] = "regulation"
     reference_kind: ClassVar[ReferenceKind] = "joint_setpoint"
     _qd: F64
-    _pd_blocks: tuple[F64, F64, F64] | None = None
-
-    def _pd_gain(self) -> float:
-        """The law's proportional gain on ``qd - q`` (``Kp``; the ILC's ``gamma Kp``)."""
-        return float(self.params.kp)
-
-    def _pd_jacobian(self) -> tuple[F64, F64, F64]:
-        """``(-kp I, -Kd I, (6, 0) zeros)``, the constant partials of a PD law with the
-        proportional gain ``kp = _pd_gain()``; computed once (the parameters are frozen) and
-        read-only."""
-        blocks = self._pd_blocks
-        if blocks is None:
-            blocks = (-self._pd_gain() * _EYE, -self.params.kd * _EYE, np.zeros((6, 0)))
-            for b in blocks:
-                b.setflags(write=False)
-            self._pd_blocks = blocks
-        return blocks
 
     def resolve_reference(self, q0: F64, reference: Any) -> JointTarget:
         if reference is None:
@@ -197,8 +180,8 @@ class PDGravity(Regulation):
             return k.kp * (self._qd - q) - k.kd * dq + self._compensation1(q)
         return k.kp * (self._qd - q) - k.kd * dq + self._compensation(q)
 
-    def reset(self, q0: F64, dq0: F64, reference: Any = None) -> None:
-        super().reset(q0, dq0, reference)
+    def __init__(self, params: ControllerParams, model: Any = None) -> None:
+        super().__init__(params, model)
         # ``_compensation`` of one configuration; g_hat itself when not overridden
         plain = type(self)._compensation is PDGravity._compensation
         self._compensation1 = self.dyn.gravity_unchecked if plain else self._compensation
@@ -283,13 +266,18 @@ class PID(Regulation):
         model_based=False,
     )
 
+    _ki_eye: F64 | None = None
+
     def torque(self, t: Any, q: F64, dq: F64, z: F64) -> F64:
         k = self.k
         return k.kp * (self._qd - q) + k.ki * z - k.kd * dq
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        p = self.params
-        return -p.kp * _EYE, -p.kd * _EYE, p.ki * _EYE
+        kp_eye, kd_eye, _ = self._pd_jacobian()
+        if self._ki_eye is None:
+            self._ki_eye = self.params.ki * _EYE
+            self._ki_eye.setflags(write=False)
+        return kp_eye, kd_eye, self._ki_eye
 
     def state_derivative(self, t: float, q: F64, dq: F64, z: F64) -> F64:
         return self._qd - q

@@ -125,8 +125,7 @@ class FFWPD(Tracking):
         return self._rnea(qd, dqd, ddqd) + k.kp * (qd - q) + k.kd * (dqd - dq)
 
     def jacobian(self, t: float, q: F64, dq: F64, z: F64) -> tuple[F64, F64, F64]:
-        p = self.params
-        return -p.kp * _EYE, -p.kd * _EYE, np.zeros((6, 0))
+        return self._pd_jacobian()
 
 
 class FFWVariablePD(Tracking):

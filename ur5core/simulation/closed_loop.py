@@ -13,7 +13,6 @@ are constants between samples, so they contribute no partial derivatives.
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -77,12 +76,8 @@ class ClosedLoop:
         self._jacobian0[:6, 6:12] = np.eye(6)
         self._no_z = np.zeros(0)
         self._stops = (np.array(plant.q_min), np.array(plant.q_max)) if joint_limits else None
-        # Pinocchio's ABA itself when no friction enters (the result is copied into dy/dt)
-        self._aba = (
-            self.dynamics.aba_unchecked
-            if self.dynamics.has_friction
-            else functools.partial(pin.aba, self._model, self.dynamics.data)
-        )
+        # Pinocchio's ABA bound to the plant's workspace when no friction enters
+        self._aba = self.dynamics.aba_unchecked
 
     def initial_state(self, q0: F64, dq0: F64) -> F64:
         """(12 + n_z,) ``y(0)`` from ``q0``, ``dq0`` (6,) and the controller's initial states."""

@@ -71,10 +71,11 @@ def contact_check(
     t, q = arrays["t"], arrays["q"]
     if not q.shape[0]:
         return [], None
-    if np.isfinite(q).all():  # the usual case, without a row-wise pass
+    finite = np.isfinite(q)
+    if finite.all():  # the usual case, without a row-wise pass
         n = q.shape[0]
     else:
-        ok = np.all(np.isfinite(q), axis=1)
+        ok = finite.all(axis=1)
         if not ok.any():
             return [], None
         n = int(np.argmin(ok))  # a diverged run: up to its first NaN

@@ -26,9 +26,6 @@ from .run import EXTRA_KEYS, Run, RunChunk, RunStatus, join_samples
 __all__ = ["Simulation", "simulate"]
 
 
-_DEFAULT = default_params()  # frozen (read-only arrays): one instance to compare every run with
-
-
 def _params_json(p: UR5Params, default: UR5Params) -> Any:
     return "default" if p == default else p.to_dict()
 
@@ -169,7 +166,7 @@ class Simulation:
         return info
 
     def _config(self) -> dict[str, Any]:
-        ctrl, opts, default = self.controller, self.options, _DEFAULT
+        ctrl, opts, default = self.controller, self.options, default_params()
         target = self._target
         config: dict[str, Any] = {
             "controller": ctrl.info.id,
