@@ -99,7 +99,7 @@ class JobTable:
             job = self._jobs.get(job_id)
             if job is None:
                 raise self._unknown(job_id)
-            if job.status not in ("queued", "running"):
+            if job.status not in ACTIVE:
                 raise ConflictError(f"identification job {job_id!r} has already finished "
                                     f"({job.status})")  # fmt: skip
             job.cancel_requested = True
@@ -111,7 +111,7 @@ class JobTable:
         """Queue ``fn``: its view as queued (before a worker can start it); a 429
         (:class:`QueueFullError`) when ``queue_size`` already wait."""
         with self._lock:
-            pending = sum(j.status in ("queued", "running") for j in self._jobs.values())
+            pending = sum(j.status in ACTIVE for j in self._jobs.values())
             waiting = max(0, pending - self.workers)
             if waiting >= self.queue_size and pending >= self.workers:
                 raise QueueFullError(
@@ -220,6 +220,7 @@ class JobTable:
 
 
 #: The statuses of a job that has ended.
+ACTIVE = ("queued", "running")
 FINISHED = ("done", "failed", "cancelled")
 
 _CANCELLED = {"status": 503, "detail": "the server shut down before the job finished"}

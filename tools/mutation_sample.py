@@ -83,9 +83,6 @@ AREAS: dict[str, tuple[str, ...]] = {
 # Areas whose own tests are only the closed-loop files that [tool.mutmut] leaves out
 # (docs/testing.md): their score is reported, but kept out of the judged estimate.
 NOT_JUDGED = frozenset({"studies", "reproduce"})
-# ... and after `rejudge`: every area is judged by its own tests (test_reproduce_sections.py
-# checks the report's sections).
-NOT_JUDGED_BY_OWN_TESTS: frozenset[str] = frozenset()
 # Area -> its own tests among the files [tool.mutmut] leaves out; `rejudge` runs them on the
 # area's survivors.
 OWN_TESTS: dict[str, tuple[str, ...]] = {
@@ -278,7 +275,9 @@ def _report(rows: list[AreaEstimate], survivors: list[str], own_tests: bool) -> 
     judges = (
         "the fast tests and each area's own tests (`rejudge`)" if own_tests else "the fast tests"
     )
-    not_judged = NOT_JUDGED_BY_OWN_TESTS if own_tests else NOT_JUDGED
+    # after `rejudge` every area is judged by its own tests (test_reproduce_sections.py checks
+    # the report's sections)
+    not_judged: frozenset[str] = frozenset() if own_tests else NOT_JUDGED
     out = [f"judged by {judges}"]
     head = f"{'area':28} {'mutants':>8} {'sample':>7} {'killed':>7} {'survived':>9} {'no tests':>9}"
     out.append(f"{head} {'score':>7}  95 % Wilson")

@@ -14,10 +14,10 @@ while the job table's worker computes.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 from typing import Annotated, Any
 
-import anyio
 import numpy as np
 from fastapi import APIRouter, Depends, Path, Request
 from fastapi.responses import JSONResponse, Response
@@ -205,7 +205,9 @@ async def identification(body: IdentificationRequest, jobs: JobsDep, request: Re
     the background with progress."""
     _plant(body)  # the plant's 422s before queueing
     job = jobs.submit("identification", lambda report: _identify(body, report))
-    while not await anyio.to_thread.run_sync(jobs.wait, job["id"], DISCONNECT_POLL):
+    # polled without blocking (no thread of the pool held for the tens of seconds of a job)
+    while not jobs.wait(job["id"], 0):
+        await asyncio.sleep(DISCONNECT_POLL)
         if await request.is_disconnected():
             log.info("identification job %s: the client went away, cancelling", job["id"])
             jobs.cancel(job["id"])

@@ -44,10 +44,15 @@ MAX_DESIGN_COST = 10_000
 DRAW_COST = 30
 
 
+_HARMONICS, _N_SAMPLES, _N_RANDOM = 6, 60, 5  # the library's family (6 harmonics of 20 s)
+
 #: The default SLSQP iterations of a request: the most within MAX_DESIGN_COST for the
-#: library's family (6 harmonics of 20 s, 60 samples, 5 draws): condition number 44, 25x the
-#: random draws of that family, in ~30 s (docs/identification.md).
-DEFAULT_ITERATIONS = 21
+#: library's family and draws (:meth:`ExcitationSpec.cost` solved for the iterations: 21):
+#: condition number 44, 25x the random draws of that family, in ~30 s (docs/identification.md;
+#: the dashboard's form repeats the 21).
+DEFAULT_ITERATIONS = (MAX_DESIGN_COST - 2 * _N_RANDOM * DRAW_COST) // (
+    _N_SAMPLES * _HARMONICS
+) - _N_RANDOM
 
 
 class ExcitationSpec(Model):
@@ -55,15 +60,17 @@ class ExcitationSpec(Model):
     library's family and samples, with the iterations the cost bound allows. The
     optimization is the expensive step: ``max_iterations = 0`` keeps the best random draw."""
 
-    harmonics: int = Field(6, ge=2, le=8, description="Fourier harmonics per joint (at rest "
-                           "at t = 0 leaves a single harmonic no motion)")  # fmt: skip
+    harmonics: int = Field(_HARMONICS, ge=2, le=8, description="Fourier harmonics per joint "
+                           "(at rest at t = 0 leaves a single harmonic no motion)")  # fmt: skip
     period: float = Field(20.0, gt=0.5, le=60.0, description="base period = experiment length [s]")
-    n_samples: int = Field(60, ge=10, le=200, description="samples per period of the design")
+    n_samples: int = Field(
+        _N_SAMPLES, ge=10, le=200, description="samples per period of the design"
+    )
     max_iterations: int = Field(
         DEFAULT_ITERATIONS, ge=0, le=100, description="SLSQP iterations (the default: the most "
         "the cost bound allows with the other defaults; the library's is 60)"
     )  # fmt: skip
-    n_random: int = Field(5, ge=1, le=20, description="random draws (start and comparison)")
+    n_random: int = Field(_N_RANDOM, ge=1, le=20, description="random draws (start and comparison)")
     seed: int = Field(1, ge=0, le=2**31 - 1, description="seeds the design (the library's "
                       "default, the seed of the documented figures)")  # fmt: skip
 
