@@ -13,7 +13,7 @@ from app.main import create_app
 from .conftest import in_flight, make_settings, wait_status
 
 LONG = in_flight(200.0)  # conftest: in flight for seconds, stable
-LONG_SAMPLES = 60 * 200 + 1
+LONG_SAMPLES = int(LONG["duration"] * LONG["output_rate"]) + 1  # the whole run's samples
 SHORT = {"controller": "pd_gravity", "duration": 0.2, "output_rate": 100.0}
 
 

@@ -135,7 +135,7 @@ def test_cancel_a_running_run_then_delete_it(runs_client) -> None:
     body = wait_status(c, run_id, {"cancelled"})
     assert body["progress"] < 0.5
     n = len(c.get(f"/api/runs/{run_id}/data").json().get("t", []))
-    assert n < 601  # fewer than the whole 60 s at 10 Hz
+    assert n < int(LONG["duration"] * LONG["output_rate"]) + 1  # fewer than the whole run
     assert c.delete(f"/api/runs/{run_id}").status_code == 204
     assert c.get(f"/api/runs/{run_id}").status_code == 404
 

@@ -4,7 +4,6 @@ clients, and a restart after SIGKILL that keeps finished runs and marks the kill
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import threading
@@ -17,7 +16,7 @@ import pytest
 
 from tests.serving import serve
 
-from .conftest import in_flight, wait_status
+from .conftest import in_flight, read_sse, wait_status
 
 ENV = {
     "UR5_SCENE_ENABLED": "false",
@@ -29,20 +28,9 @@ LONG = in_flight(10.0)  # conftest: in flight for seconds, stable
 
 
 def sse_events(url: str, headers: dict | None = None) -> list[dict]:
-    events, current = [], {}
-    with httpx.stream("GET", url, headers=headers or {}, timeout=60) as r:
-        assert r.status_code == 200
-        for line in r.iter_lines():
-            if not line:
-                if current:
-                    events.append(current)
-                current = {}
-            elif not line.startswith(":"):
-                key, _, value = line.partition(": ")
-                current[key] = value
-    return [
-        {"id": int(e["id"]), "event": e["event"], "data": json.loads(e["data"])} for e in events
-    ]
+    """:func:`conftest.read_sse` of a live server's stream."""
+    with httpx.Client(timeout=60) as client:
+        return read_sse(client, url, headers)
 
 
 def children(pid: int) -> set[int]:

@@ -58,4 +58,6 @@ def test_an_exact_ideal_experiment_is_the_inverse_dynamics_of_its_reference() ->
         tau = pin.rnea(model, data, q[k], dq[k], ddq[k])
         np.testing.assert_allclose(exp.data.tau[k], tau, rtol=1e-12, atol=1e-9)
     result = idn.identify(exp.data)
-    assert isinstance(result.condition, float) and result.condition >= 1.0
+    assert isinstance(result.condition, float)
+    # noise-free torques lie in the regressor's span: the fit leaves only rounding
+    assert np.all(np.asarray(result.residual_rms) < 1e-9), result.residual_rms

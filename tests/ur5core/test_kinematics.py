@@ -261,15 +261,19 @@ def test_tables_off_the_ur_layout_take_the_dh_product(name, rng) -> None:
         np.testing.assert_allclose(J, J_ref, atol=1e-8)
 
 
+# The UR layout with other lengths and joint offsets than the UR5's.
+UR_OTHER_LENGTHS = _UR.replace(
+    d=[0.2, 0.0, 0.0, -0.1, 0.15, 0.05],
+    a=[0.0, -0.6, -0.5, 0.0, 0.0, 0.0],
+    theta_offset=[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
+)
+
+
 def test_ur_layout_with_other_lengths_and_offsets(rng) -> None:
     """The closed forms hold for any lengths d1, d4..d6, a2, a3 and joint offsets: such a
     table keeps the UR layout, and its FK and Jacobians (one configuration, the batch, the
     position-Jacobian pair) are the elementary DH product and its finite differences."""
-    p = _UR.replace(
-        d=[0.2, 0.0, 0.0, -0.1, 0.15, 0.05],
-        a=[0.0, -0.6, -0.5, 0.0, 0.0, 0.0],
-        theta_offset=[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
-    )
+    p = UR_OTHER_LENGTHS
     assert kinematics.has_ur_layout(p) and kinematics.has_ur_layout(_UR)
     assert not kinematics.has_ur_layout(_with("alpha", 0, np.pi / 2 + 1e-9))
     qs = rng.uniform(-np.pi, np.pi, size=(4, 6))
@@ -303,13 +307,7 @@ def test_ur_jacobian_inverse_is_lapacks_inverse(table: str, rng) -> None:
     """The closed-form J^-1 of the UR layout against LAPACK's inverse of the elementary
     Jacobian (finite differences of the DH product) and as a right inverse, to within the
     condition number's share of rounding, on random configurations (any lengths, offsets)."""
-    p = _UR
-    if table == "other lengths":
-        p = _UR.replace(
-            d=[0.2, 0.0, 0.0, -0.1, 0.15, 0.05],
-            a=[0.0, -0.6, -0.5, 0.0, 0.0, 0.0],
-            theta_offset=[0.1, -0.2, 0.3, 0.4, -0.5, 0.6],
-        )
+    p = UR_OTHER_LENGTHS if table == "other lengths" else _UR
     qs = rng.uniform(-np.pi, np.pi, size=(400, 6))
     _, _, z, o = kinematics.frame_axes_unchecked(p, qs)
     inv = kinematics.ur_jacobian_inverse_unchecked(z, o).transpose(2, 0, 1)

@@ -87,39 +87,6 @@ def test_every_value_is_overridable() -> None:
     np.testing.assert_allclose(moon, ur5core.UR5().gravity(q) * 1.62 / 9.81, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize(
-    "changes",
-    [
-        {"a": [0.0] * 5},
-        {"alpha": ["x"] * 6},
-        {"masses": [1, 1, 1, 1, 1, np.inf]},
-        {"inertias": np.stack([np.diag([1.0, -1.0, 1.0])] * 6)},
-        {"tau_max": [-1.0] * 6},
-        {"gravity": [0, -9.81]},
-    ],
-)
-def test_bad_values_raise_ur5error(changes) -> None:
-    """More bad values (test_bad_values_name_the_field has the rest, with their messages)."""
-    with pytest.raises(ur5core.UR5Error):
-        UR5Params(**changes)
-    with pytest.raises(ur5core.UR5Error):
-        UR5Params().replace(**changes)
-
-
-def test_bad_variants_and_robots_raise_ur5error() -> None:
-    """More bad variants (test_bad_variants_name_what_is_wrong has the rest, with messages)."""
-    p = UR5Params()
-    for bad in (
-        lambda: p.with_payload(np.nan),
-        lambda: p.with_payload(None),  # type: ignore[arg-type]
-        lambda: p.scaled(mass=0.0),
-        lambda: p.scaled(com="abc"),
-        lambda: ur5core.UR5("ur5"),  # type: ignore[arg-type]
-    ):
-        with pytest.raises(ur5core.UR5Error):
-            bad()
-
-
 def test_payload_merges_as_a_rigid_body() -> None:
     p = UR5Params()
     m_p, c_p = 2.5, np.array([0.01, -0.02, 0.07])
@@ -190,6 +157,13 @@ def test_robot_object_holds_its_params() -> None:
         ({"friction_viscous": [-0.1] * 6}, r"UR5Params\.friction_viscous must be non-negative"),
         ({"friction_coulomb": [-0.1] * 6}, r"UR5Params\.friction_coulomb must be non-negative"),
         ({"armature": [-0.1] * 6}, r"UR5Params\.armature must be non-negative"),
+        ({"masses": [1, 1, 1, 1, 1, np.inf]}, r"UR5Params\.masses must be finite"),
+        (
+            {"inertias": np.stack([np.diag([1.0, -1.0, 1.0])] * 6)},
+            r"UR5Params\.inertias\[0\] is not a physical inertia",
+        ),
+        ({"tau_max": [-1.0] * 6}, r"UR5Params\.tau_max must be positive"),
+        ({"gravity": [0, -9.81]}, r"UR5Params\.gravity must have shape \(3,\), got \(2,\)"),
     ],
 )
 def test_bad_values_name_the_field(changes, message) -> None:
@@ -227,6 +201,11 @@ def test_bad_variants_name_what_is_wrong() -> None:
         (lambda: p.scaled(mass=[1.0, 2.0]), r"scaled\(mass=\.\.\.\) must be a number or 6"),
         (lambda: p.scaled(com=0.0), r"scaled\(com=\.\.\.\) factors must be positive"),
         (lambda: p.scaled(inertia=np.nan), r"scaled\(inertia=\.\.\.\) factors must be positive"),
+        (lambda: p.with_payload(np.nan), r"payload mass must be finite and >= 0, got nan"),
+        (lambda: p.with_payload(None), r"payload mass must be a number, got None"),  # type: ignore[arg-type]
+        (lambda: p.scaled(mass=0.0), r"scaled\(mass=\.\.\.\) factors must be positive"),
+        (lambda: p.scaled(com="abc"), r"scaled\(com=\.\.\.\) must be a number or 6 numbers"),
+        (lambda: ur5core.UR5("ur5"), r"UR5\(params\) needs a UR5Params, got 'ur5'"),  # type: ignore[arg-type]
     ):
         with pytest.raises(ur5core.InvalidParameterError, match=message):
             call()
